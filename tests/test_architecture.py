@@ -1,0 +1,83 @@
+"""The core stays pure: kinematics/ imports numpy and the standard library, never a GUI."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+KINEMATICS = Path(__file__).resolve().parent.parent / "kinematics"
+
+#: Imports the core may never make (anywhere in kinematics/, at any depth of a function).
+FORBIDDEN = ("viser", "app", "trimesh", "yourdfpy", "scipy", "websockets")
+#: The one module allowed to use matplotlib (lazily, for writing figure files).
+MATPLOTLIB_ALLOWED = {"figures.py"}
+
+
+def _imported_modules(path: Path) -> list[tuple[int, str]]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            found.append((node.lineno, node.module))
+    return found
+
+
+@pytest.mark.parametrize("path", sorted(KINEMATICS.rglob("*.py")), ids=lambda p: p.name)
+def test_kinematics_module_imports_no_gui(path: Path) -> None:
+    for line, module in _imported_modules(path):
+        top = module.split(".")[0]
+        assert top not in FORBIDDEN, f"{path.name}:{line} imports {module}"
+        if top == "matplotlib":
+            assert path.name in MATPLOTLIB_ALLOWED, f"{path.name}:{line} imports matplotlib"
+
+
+def test_importing_the_core_loads_no_gui_package() -> None:
+    """Importing every core module in a fresh interpreter pulls in neither viser nor app."""
+    modules = sorted(
+        f"kinematics.{p.stem}" for p in KINEMATICS.glob("*.py") if p.stem != "__init__"
+    )
+    code = (
+        "import importlib, sys\n"
+        f"for name in {modules!r}:\n"
+        "    importlib.import_module(name)\n"
+        f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r}]\n"
+        "print(','.join(sorted(bad)))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=KINEMATICS.parent,
+    )
+    assert out.stdout.strip() == "", f"the core imported: {out.stdout.strip()}"
+
+
+def test_ruff_rejects_a_gui_import_in_the_core() -> None:
+    """The lint rule in pyproject.toml flags `import viser` in kinematics/ (and allows it in app/)."""
+    ruff = [sys.executable, "-m", "ruff", "check", "--no-cache", "--select", "TID251"]
+    source = "import viser\nfrom app import server\n\nprint(viser, server)\n"
+    core = subprocess.run(
+        [*ruff, "--stdin-filename", "kinematics/_probe.py", "-"],
+        input=source,
+        capture_output=True,
+        text=True,
+        cwd=KINEMATICS.parent,
+    )
+    assert core.returncode != 0
+    assert "TID251" in core.stdout and "`viser` is banned" in core.stdout, core.stdout
+    assert "`app` is banned" in core.stdout, core.stdout
+    allowed = subprocess.run(
+        [*ruff, "--stdin-filename", "app/_probe.py", "-"],
+        input=source,
+        capture_output=True,
+        text=True,
+        cwd=KINEMATICS.parent,
+    )
+    assert allowed.returncode == 0, allowed.stdout
