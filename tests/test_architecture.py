@@ -60,7 +60,7 @@ def test_importing_the_core_loads_no_gui_package() -> None:
 
 
 def test_ruff_rejects_a_gui_import_in_the_core() -> None:
-    """The lint rule in pyproject.toml flags `import viser` in kinematics/ (and allows it in app/)."""
+    """The lint rule in pyproject.toml flags `import viser` in kinematics/ (not in app/)."""
     ruff = [sys.executable, "-m", "ruff", "check", "--no-cache", "--select", "TID251"]
     source = "import viser\nfrom app import server\n\nprint(viser, server)\n"
     core = subprocess.run(
