@@ -42,9 +42,7 @@ def as_float_array(name: str, value: object, trailing_shape: Sequence[int]) -> n
         raise ValueError(f"{name} must have shape {wanted}; got shape {array.shape}")
     if not np.all(np.isfinite(array)):
         bad_index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
-        raise ValueError(
-            f"{name} must be finite; entry {bad_index} is {array[bad_index]!r}"
-        )
+        raise ValueError(f"{name} must be finite; entry {bad_index} is {array[bad_index]!r}")
     return array
 
 
