@@ -75,7 +75,9 @@ def _segment_capsule(start: np.ndarray, end: np.ndarray, radius: float) -> trime
     vector = end - start
     length = float(np.linalg.norm(vector))
     capsule = trimesh.creation.capsule(height=max(length, 1e-6), radius=radius, count=[24, 24])
-    # trimesh's capsule runs along +z from z=0 to z=height; align +z with the segment.
+    # Make it run from z = 0 to z = height whatever trimesh's own placement (5.x centres it).
+    capsule.apply_translation([0.0, 0.0, -radius - float(capsule.bounds[0][2])])
+    # align +z with the segment
     align = trimesh.geometry.align_vectors([0.0, 0.0, 1.0], vector / max(length, 1e-12))
     capsule.apply_transform(align)
     capsule.apply_translation(start)

@@ -82,8 +82,27 @@ def test_meshes_are_closed_solids_of_drawing_size(set_name: str) -> None:
     mesh_dir = build_assets.coupled_finger_urdf_path(set_name).parent / "meshes"
     files = sorted(mesh_dir.glob("*.stl"))
     assert {f.stem for f in files} == {"base_link", "rotator", "proximal", "intermediate", "distal"}
+    # Closed solids as generated (an STL reload merges the coincident vertices where two parts
+    # of one link meet, which trimesh then counts as non-manifold; the files equal the
+    # generator's output, see the up-to-date test).
+    for name, mesh in build_assets.coupled_finger_meshes(SETS[set_name]).items():
+        assert mesh.is_watertight, name
     for path in files:
         mesh = trimesh.load(path, force="mesh")
-        assert mesh.is_watertight, path.name
         # metres: nothing in this finger is larger than 0.2 m
         assert np.all(np.abs(mesh.bounds) < 0.2), path.name
+
+
+@pytest.mark.parametrize("set_name", sorted(SETS))
+def test_each_phalanx_mesh_spans_its_link_from_joint_to_joint(set_name: str) -> None:
+    """A link's mesh (in its own frame) runs from its joint (x = 0) to the next (x = length)."""
+    params = SETS[set_name]
+    mesh_dir = build_assets.coupled_finger_urdf_path(set_name).parent / "meshes"
+    dims = build_assets.DrawingDimensions()
+    for name, length, radius in (
+        ("proximal", params.l2, dims.phalanx_radius),
+        ("intermediate", params.l3, dims.phalanx_radius * 0.9),
+        ("distal", params.l4, dims.tip_radius),
+    ):
+        bounds = trimesh.load(mesh_dir / f"{name}.stl", force="mesh").bounds / M_PER_MM
+        np.testing.assert_allclose(bounds[:, 0], [-radius, length + radius], atol=1e-3)
