@@ -19,6 +19,13 @@ from .errors import guarded
 from .state import COUPLED_PARAMETER_SET_LABELS, CoupledFingerView, ReviewState
 
 TARGET_LIMIT_MM = 300.0
+#: The four targets of the paper's Table II (mm), in the table's order.
+TABLE_II_TARGETS_MM = (
+    (-8.0, 0.0, 106.0),
+    (-62.0, 0.0, 107.0),
+    (-81.7, 0.0, 16.0),
+    (-24.1, 0.0, 67.4),
+)
 
 
 def _fmt_deg(angle_rad: float) -> str:
@@ -45,6 +52,14 @@ def coupled_readout_markdown(view: CoupledFingerView) -> str:
         f"tip error: **{float(result.tip_error):.3g} mm**"
         f" · tip at ({tip[0]:.2f}, {tip[1]:.2f}, {tip[2]:.2f}) mm",
     ]
+    ghost = view.ghost
+    if ghost is not None:
+        other = "exact" if view.inputs.solver == "paper" else "paper"
+        gq = np.asarray(ghost.q, dtype=float)
+        lines.append(
+            f"ghost ({other}): q1..q3 = {math.degrees(gq[1]):.3f}°, {math.degrees(gq[2]):.3f}°, "
+            f"{math.degrees(gq[3]):.3f}°; tip error {float(ghost.tip_error):.3g} mm"
+        )
     if view.paper is not None:
         lines.append(
             f"paper's method: {int(view.paper.iterations)} iterations, "
@@ -78,11 +93,34 @@ class CoupledFingerPanel:
                 hint="exact: machine-precision root of the coupled equation; "
                 "paper: the iterative method of Eqs (14)-(25) with step dphi",
             )
+            self.dphi = server.gui.add_number(
+                "Paper's dphi (rad)",
+                view.inputs.dphi,
+                min=0.0005,
+                max=0.5,
+                step=0.0005,
+                hint="the phi step of the paper's iterative method (Eq 16); 0.01 in the paper",
+            )
+            self.compare = server.gui.add_checkbox(
+                "Compare both solvers",
+                view.inputs.compare,
+                hint="draw the other solver's pose as a translucent ghost",
+            )
+            self.table_ii = server.gui.add_button(
+                "Next Table II target",
+                hint="step through the four targets of the paper's Table II "
+                "(with the Table II parameter set and the paper's solver)",
+            )
             x, y, z = view.inputs.target_mm
             limits = {"min": -TARGET_LIMIT_MM, "max": TARGET_LIMIT_MM, "step": 0.1}
             self.target_x = server.gui.add_number("Target x (mm)", x, **limits)
             self.target_y = server.gui.add_number("Target y (mm)", y, **limits)
             self.target_z = server.gui.add_number("Target z (mm)", z, **limits)
+            self.show_workspace = server.gui.add_checkbox(
+                "Show workspace",
+                False,
+                hint="a point cloud of fingertip positions reachable within the joint limits",
+            )
             self.readout = server.gui.add_markdown(coupled_readout_markdown(view))
 
         restore = self._restore
@@ -93,6 +131,12 @@ class CoupledFingerPanel:
             handle.on_update(lambda _event: on_target())
         self.parameter_set.on_update(lambda _event: on_parameter_set())
         self.solver.on_update(lambda _event: on_solver())
+        on_dphi = guarded(server, "dphi", restore)(self._on_dphi)
+        self.dphi.on_update(lambda _event: on_dphi())
+        on_compare = guarded(server, "the solver comparison", restore)(self._on_compare)
+        self.compare.on_update(lambda _event: on_compare())
+        on_table_ii = guarded(server, "the Table II preset", restore)(self.next_table_ii_target)
+        self.table_ii.on_click(lambda _event: on_table_ii())
 
     @property
     def _syncing(self) -> bool:
@@ -116,6 +160,30 @@ class CoupledFingerPanel:
             return
         self.state.set_coupled(solver=self.solver.value)
 
+    def _on_dphi(self) -> None:
+        if self._syncing:
+            return
+        self.state.set_coupled(dphi=float(self.dphi.value))
+
+    def _on_compare(self) -> None:
+        if self._syncing:
+            return
+        self.state.set_coupled(compare=bool(self.compare.value))
+
+    def next_table_ii_target(self) -> None:
+        """The Table II preset: the next of the paper's four targets (cycling), with the set
+        that reproduces the table and the paper's solver compared with the exact one."""
+        inputs = self.state.coupled.inputs
+        targets = [tuple(t) for t in TABLE_II_TARGETS_MM]
+        stepping = inputs.parameter_set == "table_ii" and inputs.solver == "paper"
+        if stepping and inputs.target_mm in targets:
+            index = (targets.index(inputs.target_mm) + 1) % len(targets)
+        else:  # entering the preset: the table's first row
+            index = 0
+        self.state.set_coupled(
+            target_mm=targets[index], parameter_set="table_ii", solver="paper", compare=True
+        )
+
     def _restore(self) -> None:
         """After a refused input: show the state (unchanged) again in the widgets."""
         self.show(self.state.coupled)
@@ -130,6 +198,8 @@ class CoupledFingerPanel:
             self.target_z.value = round(z, 3)
             self.parameter_set.value = COUPLED_PARAMETER_SET_LABELS[view.inputs.parameter_set]
             self.solver.value = view.inputs.solver
+            self.dphi.value = view.inputs.dphi
+            self.compare.value = view.inputs.compare
             self.readout.content = coupled_readout_markdown(view)
         finally:
-            self._local = threading.local()  # per-thread guard: see the module docstring
+            self._local.syncing = False

@@ -1,8 +1,8 @@
 """Scene for the coupled 3R finger: the URDF (ViserUrdf), the target gizmo and its marker.
 
 Everything here is drawn under the scene node ``/coupled`` whose origin is the finger's base
-(the q0 axis at the base). Scene lengths are metres: core millimetres are converted once, with
-:data:`kinematics.conventions.M_PER_MM`, in :func:`mm_to_scene` / :func:`scene_to_mm`.
+(the q0 axis at the base). Scene lengths are metres: core millimetres are converted once, in
+:mod:`app.units`.
 """
 
 from __future__ import annotations
@@ -15,10 +15,12 @@ import viser
 import yourdfpy
 from viser.extras import ViserUrdf
 
-from kinematics.conventions import M_PER_MM
 from kinematics.coupled_finger import forward_kinematics, sample_workspace
 
 from .state import COUPLED_PARAMETER_SETS, CoupledFingerView
+from .units import mm_to_scene, scene_to_mm
+
+__all__ = ["CoupledFingerScene", "mm_to_scene", "scene_to_mm"]
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 
@@ -26,16 +28,8 @@ COLOUR_REACHED = (40, 170, 80)
 COLOUR_NOT_REACHED = (235, 120, 20)
 COLOUR_MISS_LINE = (235, 120, 20)
 COLOUR_WORKSPACE = (120, 150, 200)
-
-
-def mm_to_scene(points_mm: np.ndarray) -> np.ndarray:
-    """Core lengths (mm) -> scene lengths (m). The one mm -> m conversion of the app."""
-    return np.asarray(points_mm, dtype=float) * M_PER_MM
-
-
-def scene_to_mm(points_m: np.ndarray) -> np.ndarray:
-    """Scene lengths (m) -> core lengths (mm)."""
-    return np.asarray(points_m, dtype=float) / M_PER_MM
+#: The compared solver's pose: translucent amber (RGBA, 0-1).
+COLOUR_GHOST = (0.95, 0.65, 0.2, 0.45)
 
 
 def coupled_urdf_path(parameter_set: str) -> Path:
@@ -78,6 +72,22 @@ class CoupledFingerScene:
             self._urdfs[parameter_set] = ViserUrdf(
                 server, self._urdf_models[parameter_set], root_node_name=node
             )
+        # The ghost: the other solver's pose when comparing (a translucent copy per set).
+        self._ghost_models: dict[str, yourdfpy.URDF] = {}
+        self._ghosts: dict[str, ViserUrdf] = {}
+        self._ghost_frames: dict[str, viser.FrameHandle] = {}
+        for parameter_set in COUPLED_PARAMETER_SETS:
+            node = f"{root}/ghost_{parameter_set}"
+            self._ghost_frames[parameter_set] = server.scene.add_frame(
+                node, show_axes=False, visible=False
+            )
+            self._ghost_models[parameter_set] = load_coupled_urdf(parameter_set)
+            self._ghosts[parameter_set] = ViserUrdf(
+                server,
+                self._ghost_models[parameter_set],
+                root_node_name=node,
+                mesh_color_override=COLOUR_GHOST,
+            )
         self._parameter_set = view.inputs.parameter_set
         target_m = mm_to_scene(view.inputs.target_mm)
         self.gizmo = server.scene.add_transform_controls(
@@ -112,6 +122,15 @@ class CoupledFingerScene:
         """The yourdfpy model currently drawn (its configuration follows the view)."""
         return self._urdf_models[self._parameter_set]
 
+    @property
+    def ghost_urdf(self) -> yourdfpy.URDF:
+        """The yourdfpy model of the ghost (the compared solver's pose)."""
+        return self._ghost_models[self._parameter_set]
+
+    @property
+    def ghost_visible(self) -> bool:
+        return bool(self._ghost_frames[self._parameter_set].visible)
+
     def set_finger_visible(self, visible: bool) -> None:
         """Show or hide the finger (all parameter sets' nodes follow the current one)."""
         self.base_frame.visible = visible
@@ -132,6 +151,11 @@ class CoupledFingerScene:
         q = np.asarray(result.q, dtype=float)
         # q3 follows q2 through the URDF's mimic joint.
         self._urdfs[self._parameter_set].update_cfg(q[:3])
+        ghost = view.ghost
+        for parameter_set, frame in self._ghost_frames.items():
+            frame.visible = ghost is not None and parameter_set == self._parameter_set
+        if ghost is not None:
+            self._ghosts[self._parameter_set].update_cfg(np.asarray(ghost.q, dtype=float)[:3])
         target_m = mm_to_scene(view.inputs.target_mm)
         if not np.allclose(self.gizmo.position, target_m, atol=1e-9):
             self.gizmo.position = tuple(target_m)

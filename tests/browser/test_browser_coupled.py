@@ -26,6 +26,7 @@ def test_page_connects_shows_the_finger_and_follows_a_typed_target(running_app, 
     try:
         page.goto(app.url)
         wait_until(page, lambda: any("Connected" in line for line in console), what="the websocket")
+        page.get_by_role("tab", name="Coupled finger").click()
         page.get_by_label("Target x (mm)").wait_for(timeout=20_000)
         page.wait_for_timeout(1500)
 

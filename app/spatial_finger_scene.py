@@ -1,0 +1,222 @@
+"""Scene nodes of one spatial (Hamon) finger: link meshes, contact patches, forces, overlays.
+
+Everything of a finger lives under its root node, whose frame is the finger's base frame B
+(:mod:`kinematics.spherical_finger`: origin at the sphere centre C, finger along +z at home).
+The hand scene places that root on the palm. Link nodes are created once per design, and a
+pose change only moves them (``position`` / ``wxyz`` from the link frames) and recolours the
+four phalanx links and patches by the sign of their contact force.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from kinematics.spherical_finger import (
+    LINK_NAMES,
+    POINT_NAMES,
+    ContactForces,
+    FingerGeometry,
+    SphericalFingerParams,
+    finger_geometry,
+    home_configuration,
+)
+
+from .colours import (
+    COLOUR_PALM,
+    COLOUR_STRUCTURE,
+    COLOUR_TRANSMISSION,
+    RGB,
+    force_colours,
+)
+from .hand_meshes import FORCE_LINKS, TRANSMISSION_LINKS, link_meshes, patch_mesh
+from .units import mm_to_scene
+
+#: The longest force arrow (mm): each finger's arrows are scaled by f_i / max_j |f_j|.
+ARROW_MAX_MM = 40.0
+#: Overlay of the spherical mechanism: its joint axes through C are drawn to this multiple of R.
+AXIS_EXTENT = 1.25
+_ARC_SAMPLES = 16
+_SPHERICAL_JOINTS = ("O2", "O3", "O4", "O5")
+_ARCS = (("O2", "O3"), ("O3", "O4"), ("O4", "O5"), ("O5", "O2"))
+
+
+def _index(name: str) -> int:
+    return POINT_NAMES.index(name)
+
+
+def spherical_overlay_segments(points_mm: np.ndarray) -> np.ndarray:
+    """Line segments (mm) of the spherical mechanism: joint axes through C and the four arcs.
+
+    Args:
+        points_mm: ``(N, 3)`` the named points of one pose (:data:`POINT_NAMES` order).
+
+    Returns:
+        ``(4 + 4 * _ARC_SAMPLES, 2, 3)`` mm.
+    """
+    c = points_mm[_index("C")]
+    segments = []
+    for name in _SPHERICAL_JOINTS:
+        segments.append([c, c + AXIS_EXTENT * (points_mm[_index(name)] - c)])
+    for a, b in _ARCS:
+        u, v = points_mm[_index(a)] - c, points_mm[_index(b)] - c
+        radius = float(np.linalg.norm(u))
+        angle = float(np.arccos(np.clip(u @ v / (radius * np.linalg.norm(v)), -1.0, 1.0)))
+        w = v - (u @ v) / (radius * radius) * u
+        w_norm = float(np.linalg.norm(w))
+        w = w / w_norm * radius if w_norm > 1e-12 else w
+        t = np.linspace(0.0, angle, _ARC_SAMPLES + 1)[:, None]
+        arc = c + np.cos(t) * u + np.sin(t) * w
+        segments.extend(np.stack([arc[:-1], arc[1:]], axis=1))
+    return np.asarray(segments, dtype=float)
+
+
+def _link_colour(link: str) -> RGB:
+    if link in TRANSMISSION_LINKS:
+        return COLOUR_TRANSMISSION
+    if link == "palm":
+        return COLOUR_PALM
+    return COLOUR_STRUCTURE
+
+
+class SpatialFingerNodes:
+    """The scene nodes of one spatial finger under ``root`` (its base frame B)."""
+
+    def __init__(self, server: viser.ViserServer, root: str, params: SphericalFingerParams):
+        self.server = server
+        self.root = root
+        self.frame = server.scene.add_frame(root, show_axes=False)
+        self.links: dict[str, viser.MeshHandle] = {}
+        self._colours: dict[str, RGB] = {}
+        self._transmission_visible = True
+        self._patch_colours: list[RGB] = []
+        home = finger_geometry(home_configuration(params), params)
+        for link, mesh in link_meshes(home).items():
+            self.links[link] = server.scene.add_mesh_simple(
+                f"{root}/links/{link}",
+                vertices=mm_to_scene(mesh.vertices).astype(np.float32),
+                faces=np.asarray(mesh.faces, dtype=np.uint32),
+                color=_link_colour(link),
+            )
+            self._colours[link] = _link_colour(link)
+        patch = patch_mesh()
+        self.patches = [
+            server.scene.add_mesh_simple(
+                f"{root}/patch_{k + 1}",
+                vertices=mm_to_scene(patch.vertices).astype(np.float32),
+                faces=np.asarray(patch.faces, dtype=np.uint32),
+                color=COLOUR_STRUCTURE,
+            )
+            for k in range(4)
+        ]
+        self.arrows = server.scene.add_arrows(
+            f"{root}/forces",
+            points=np.zeros((4, 2, 3), dtype=np.float32),
+            colors=np.tile(np.array(COLOUR_STRUCTURE, dtype=np.uint8), (4, 1)),
+            shaft_radius=0.0012,
+            head_radius=0.003,
+            head_length=0.006,
+        )
+        self.labels = [
+            server.scene.add_label(
+                f"{root}/label_{k + 1}", f"f{k + 1}", font_screen_scale=0.7, anchor="bottom-left"
+            )
+            for k in range(4)
+        ]
+        self.spherical = server.scene.add_line_segments(
+            f"{root}/spherical",
+            points=mm_to_scene(spherical_overlay_segments(home.points)).astype(np.float32),
+            colors=np.array((120, 60, 170), dtype=np.uint8),
+            thickness=2.0,
+            thickness_units="screen",
+        )
+
+    def rebuild(self, params: SphericalFingerParams) -> None:
+        """A new design: regenerate every link's vertices (same nodes, updated in place)."""
+        home = finger_geometry(home_configuration(params), params)
+        for link, mesh in link_meshes(home).items():
+            handle = self.links[link]
+            handle.vertices = mm_to_scene(mesh.vertices).astype(np.float32)
+            handle.faces = np.asarray(mesh.faces, dtype=np.uint32)
+
+    def _set_colour(self, link: str, colour: RGB) -> None:
+        if self._colours.get(link) != colour:
+            self.links[link].color = colour
+            self._colours[link] = colour
+
+    def set_visible(self, visible: bool) -> None:
+        self.frame.visible = visible
+
+    def show(
+        self,
+        geometry: FingerGeometry,
+        forces: ContactForces,
+        *,
+        show_transmission: bool,
+        show_spherical: bool,
+        show_arrows: bool,
+        show_labels: bool,
+    ) -> list[RGB]:
+        """Pose the links of one finger (batch shape ()) and colour them; return f1..f4's colours.
+
+        Where the pose cannot be assembled the geometry's numbers are finite but meaningless:
+        the links are left where they are and only the colours (grey) change.
+        """
+        ok_geometry = bool(geometry.ok)
+        ok_forces = bool(forces.ok)
+        colours = force_colours(forces.f, ok_forces, forces.f10)
+        if ok_geometry:
+            frames = geometry.link_frames
+            wxyz = vtf.SO3.from_matrix(frames[:, :3, :3]).wxyz
+            positions = mm_to_scene(frames[:, :3, 3])
+            for index, link in enumerate(LINK_NAMES):
+                handle = self.links.get(link)
+                if handle is None:
+                    continue
+                handle.position = positions[index]
+                handle.wxyz = wxyz[index]
+            contacts = mm_to_scene(geometry.contact_points)
+            for k, patch in enumerate(self.patches):
+                patch.position = contacts[k]
+            if show_spherical:
+                self.spherical.points = mm_to_scene(
+                    spherical_overlay_segments(geometry.points)
+                ).astype(np.float32)
+        if ok_geometry and show_arrows:
+            f = np.asarray(forces.f, dtype=float)
+            largest = float(np.max(np.abs(f))) if ok_forces else 0.0
+            scale = ARROW_MAX_MM / largest if largest > 0.0 else 0.0
+            starts = geometry.contact_points
+            ends = starts + (scale * f)[:, None] * geometry.contact_directions
+            self.arrows.points = mm_to_scene(np.stack([starts, ends], axis=1)).astype(np.float32)
+        if ok_geometry and show_labels:
+            contacts = mm_to_scene(geometry.contact_points)
+            for k, label in enumerate(self.labels):
+                label.position = contacts[k]
+        for link, k in FORCE_LINKS.items():
+            self._set_colour(link, colours[k])
+        if colours != self._patch_colours:
+            for k, patch in enumerate(self.patches):
+                patch.color = colours[k]
+            self.arrows.colors = np.array(colours, dtype=np.uint8)
+            self._patch_colours = colours
+        if show_labels:
+            for k, label in enumerate(self.labels):
+                value = float(forces.f[k])
+                label.text = f"f{k + 1} = {value:+.4f} N" if ok_forces else f"f{k + 1}: undefined"
+        transmission = show_transmission
+        if transmission != self._transmission_visible:
+            for link in TRANSMISSION_LINKS:
+                if link in self.links:
+                    self.links[link].visible = transmission
+            self._transmission_visible = transmission
+        self.spherical.visible = show_spherical
+        self.arrows.visible = show_arrows and ok_forces and ok_geometry
+        for label in self.labels:
+            label.visible = show_labels
+        return colours
+
+    def colour_of(self, link: str) -> RGB:
+        """The colour currently set on a link (for tests and the legend)."""
+        return self._colours[link]
