@@ -172,7 +172,11 @@ class HandPanel:
                 options=("f1", "f2", "f3", "f4"),
                 initial_value=f"f{view.inputs.map_force}",
             )
-            self.map_image = gui.add_image(self._map_pixels(view), label="θ2 × θ6 (rad)")
+            # JPEG: several times faster to encode and decode than PNG for this picture, which
+            # is re-sent whenever the pose marker moves.
+            self.map_image = gui.add_image(
+                self._map_pixels(view), label="θ2 × θ6 (rad)", format="jpeg", jpeg_quality=85
+            )
             gui.add_markdown(
                 "θ1 and θ7 at home; black line: f = 0; cross: the pose of the selected finger "
                 "(finger 1 when all are selected)."

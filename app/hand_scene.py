@@ -58,6 +58,8 @@ class HandScene:
             vertices=mm_to_scene(mesh.vertices).astype(np.float32),
             faces=np.asarray(mesh.faces, dtype=np.uint32),
             color=COLOUR_PALM,
+            cast_shadow=False,
+            receive_shadow=False,
         )
         self.fingers = [
             SpatialFingerNodes(server, f"{root}/finger_{i + 1}", params.finger) for i in range(3)

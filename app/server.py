@@ -38,6 +38,13 @@ class FingervizApp:
         self.port = self.server.get_port()
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.server.scene.set_up_direction("+z")
+        # Software-rendered browsers (no GPU) redraw far faster without shadow maps.
+        self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # No HDRI environment map either: it is costly to load in a software renderer (first
+        # frame about 2 s sooner); an ambient and a hemisphere light stand in for it.
+        self.server.scene.configure_environment_map(hdri=None)
+        self.server.scene.add_light_ambient("/lights/ambient", intensity=1.2)
+        self.server.scene.add_light_hemisphere("/lights/sky", intensity=1.0)
         self.state = ReviewState()
 
         self.server.scene.add_grid(

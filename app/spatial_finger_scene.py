@@ -98,6 +98,8 @@ class SpatialFingerNodes:
                 vertices=mm_to_scene(mesh.vertices).astype(np.float32),
                 faces=np.asarray(mesh.faces, dtype=np.uint32),
                 color=_link_colour(link),
+                cast_shadow=False,
+                receive_shadow=False,
             )
             self._colours[link] = _link_colour(link)
         patch = patch_mesh()
@@ -107,6 +109,8 @@ class SpatialFingerNodes:
                 vertices=mm_to_scene(patch.vertices).astype(np.float32),
                 faces=np.asarray(patch.faces, dtype=np.uint32),
                 color=COLOUR_STRUCTURE,
+                cast_shadow=False,
+                receive_shadow=False,
             )
             for k in range(4)
         ]
