@@ -384,3 +384,23 @@ def test_coupled_compare_draws_a_ghost_and_steps_table_ii(running_app) -> None:
     assert app.state.coupled.paper is not None and app.state.coupled.inputs.dphi == 0.02
     panel.compare.value = False
     assert not app.coupled_scene.ghost_visible
+
+
+def test_coupled_workspace_toggle_shows_reachable_points(running_app) -> None:
+    from kinematics.coupled_finger import CoupledFingerParams, solve_ik
+
+    app = running_app
+    cloud = app.coupled_scene.workspace
+    assert not cloud.visible
+    app.coupled_panel.show_workspace.value = True
+    assert cloud.visible
+    points_mm = scene_to_mm(np.asarray(cloud.points, dtype=float))
+    assert points_mm.shape[0] > 1000
+    # Every drawn point is a fingertip position the exact IK reaches within the limits, to the
+    # precision viser draws point clouds with (half floats: ~0.03 mm at 0.1 m), which moves
+    # points sampled on a limit slightly outside it.
+    result = solve_ik(points_mm[:500], CoupledFingerParams())
+    assert np.mean(result.ok) > 0.95
+    np.testing.assert_array_less(result.tip_error, 0.1)
+    app.coupled_panel.show_workspace.value = False
+    assert not cloud.visible
