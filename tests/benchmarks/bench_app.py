@@ -39,16 +39,8 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-CHROMIUM = "/usr/bin/chromium"
-FLAGS = [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
+from tests.browser.conftest import CHROMIUM  # noqa: E402  (the browser tests' Chromium)
+from tests.browser.conftest import CHROMIUM_FLAGS as FLAGS  # noqa: E402
 
 # The server pushes the scene and the GUI of one change in one atomic batch, and the page
 # applies a batch in one go; the readout of the forces changes with every theta2 change. So the
