@@ -71,13 +71,18 @@ LINK_HUBS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _capsule(start: np.ndarray, end: np.ndarray, radius: float) -> trimesh.Trimesh | None:
-    """A capsule (mm) from ``start`` to ``end`` ((3,) mm each); None for a degenerate segment."""
+def segment_capsule(
+    start: np.ndarray, end: np.ndarray, radius: float, count: int = 12
+) -> trimesh.Trimesh | None:
+    """A capsule (mm) from ``start`` to ``end`` ((3,) mm each); None for a degenerate segment.
+
+    The one capsule of the project's meshes (the coupled finger's asset generator uses it too).
+    """
     vector = end - start
     length = float(np.linalg.norm(vector))
     if length < 1e-6:
         return None
-    capsule = trimesh.creation.capsule(height=length, radius=radius, count=[12, 12])
+    capsule = trimesh.creation.capsule(height=length, radius=radius, count=[count, count])
     # Make it run from z = 0 to z = height whatever trimesh's own placement (5.x centres it).
     capsule.apply_translation([0.0, 0.0, -radius - float(capsule.bounds[0][2])])
     capsule.apply_transform(trimesh.geometry.align_vectors([0.0, 0.0, 1.0], vector / length))
@@ -114,7 +119,7 @@ def link_meshes(
 
         parts = []
         for a, b, size in LINK_SEGMENTS.get(link, ()):
-            part = _capsule(local(a), local(b), getattr(drawing, size))
+            part = segment_capsule(local(a), local(b), getattr(drawing, size))
             if part is not None:
                 parts.append(part)
         for name in LINK_HUBS.get(link, ()):
@@ -129,12 +134,9 @@ def patch_mesh(drawing: LinkDrawing = LinkDrawing()) -> trimesh.Trimesh:
     return _sphere(np.zeros(3), drawing.patch_radius)
 
 
-def palm_mesh(corners_mm: np.ndarray, thickness_mm: float) -> trimesh.Trimesh:
-    """A palm plate (mm): the convex hull of ``corners_mm`` (N, 3) extruded down by the thickness.
-
-    The top face lies at the corners' height; the plate extends towards -z (the palm normal is
-    +z, the fingers stand on it).
-    """
-    corners = np.asarray(corners_mm, dtype=float)
-    below = corners - np.array([0.0, 0.0, thickness_mm])
-    return trimesh.convex.convex_hull(np.vstack([corners, below]))
+def palm_mesh(radius_mm: float, thickness_mm: float) -> trimesh.Trimesh:
+    """The palm disc (mm, palm frame): ``radius_mm``, from z = -thickness to z = 0 (the palm
+    normal is +z, the fingers stand on it)."""
+    disc = trimesh.creation.cylinder(radius=radius_mm, height=thickness_mm, sections=64)
+    disc.apply_translation([0.0, 0.0, -thickness_mm / 2.0])
+    return disc

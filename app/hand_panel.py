@@ -224,7 +224,7 @@ class HandPanel:
                 k: v for k, v in self._pictures.items() if k[0] == id(view.design_data)
             }
             picture = render_stability_picture(
-                view.design_data.stability, view.inputs.map_force - 1
+                view.design_data.stability, view.inputs.map_force - 1, view.design_data.home
             )
             self._pictures[key] = picture
         return picture
@@ -232,11 +232,8 @@ class HandPanel:
     def _marker_key(self, view: HandView) -> tuple:
         """What the map image shows: picture and marker pixel (no re-encode if unchanged)."""
         picture = self._picture(view)
-        finger = view.inputs.selected_indices[0]
-        q = view.inputs.q_array[finger]
-        col = picture.origin_px[0] + picture.px_per_rad[0] * q[1]
-        row = picture.origin_px[1] + picture.px_per_rad[1] * q[2]
-        return (id(picture), round(float(col)), round(float(row)))
+        q = view.inputs.q_array[view.inputs.selected_indices[0]]
+        return (id(picture), picture.marker_pixel(q[1], q[2]))
 
     def _map_pixels(self, view: HandView) -> np.ndarray:
         finger = view.inputs.selected_indices[0]

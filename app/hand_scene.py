@@ -8,28 +8,19 @@ Everything is under ``/hand``, whose frame is the palm frame H of :mod:`kinemati
 from __future__ import annotations
 
 import numpy as np
-import trimesh
 import viser
 import viser.transforms as vtf
 
 from kinematics.hand import HandParams, base_frames
 
 from .colours import COLOUR_PALM, RGB
+from .hand_meshes import palm_mesh
 from .hand_state import HandView
 from .spatial_finger_scene import SpatialFingerNodes
 from .units import mm_to_scene
 
 COLOUR_TARGET_REACHED: RGB = (40, 170, 80)
 COLOUR_TARGET_MISSED: RGB = (235, 120, 20)
-
-
-def palm_mesh(params: HandParams) -> trimesh.Trimesh:
-    """The palm disc (mm, palm frame): radius ``palm_radius``, from z = -thickness to z = 0."""
-    disc = trimesh.creation.cylinder(
-        radius=params.palm_radius, height=params.palm_thickness, sections=64
-    )
-    disc.apply_translation([0.0, 0.0, -params.palm_thickness / 2.0])
-    return disc
 
 
 def _pose(frame_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -52,7 +43,7 @@ class HandScene:
         self.root = root
         params = view.inputs.params
         self.frame = server.scene.add_frame(root, show_axes=False, position=position_m)
-        mesh = palm_mesh(params)
+        mesh = palm_mesh(params.palm_radius, params.palm_thickness)
         self.palm = server.scene.add_mesh_simple(
             f"{root}/palm",
             vertices=mm_to_scene(mesh.vertices).astype(np.float32),
@@ -122,7 +113,7 @@ class HandScene:
             if params.finger != self._params.finger:
                 for finger in self.fingers:
                     finger.rebuild(params.finger)
-            mesh = palm_mesh(params)
+            mesh = palm_mesh(params.palm_radius, params.palm_thickness)
             self.palm.vertices = mm_to_scene(mesh.vertices).astype(np.float32)
             self.palm.faces = np.asarray(mesh.faces, dtype=np.uint32)
             self._place(params)

@@ -38,6 +38,7 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:  # allow `python assets/build_assets.py` without installing
     sys.path.insert(0, str(REPO))
 
+from app.hand_meshes import segment_capsule  # noqa: E402
 from kinematics.conventions import M_PER_MM  # noqa: E402
 from kinematics.coupled_finger import CoupledFingerParams  # noqa: E402
 
@@ -71,17 +72,8 @@ LINK_COLOURS: dict[str, tuple[float, float, float, float]] = {
 
 
 def _segment_capsule(start: np.ndarray, end: np.ndarray, radius: float) -> trimesh.Trimesh:
-    """A capsule (mm) from ``start`` to ``end``, both (3,) mm."""
-    vector = end - start
-    length = float(np.linalg.norm(vector))
-    capsule = trimesh.creation.capsule(height=max(length, 1e-6), radius=radius, count=[24, 24])
-    # Make it run from z = 0 to z = height whatever trimesh's own placement (5.x centres it).
-    capsule.apply_translation([0.0, 0.0, -radius - float(capsule.bounds[0][2])])
-    # align +z with the segment
-    align = trimesh.geometry.align_vectors([0.0, 0.0, 1.0], vector / max(length, 1e-12))
-    capsule.apply_transform(align)
-    capsule.apply_translation(start)
-    return capsule
+    """A capsule (mm) from ``start`` to ``end``, both (3,) mm (the app's mesh helper)."""
+    return segment_capsule(start, end, radius, count=24)
 
 
 def coupled_finger_meshes(

@@ -51,7 +51,10 @@ def _colour_limit(values: np.ndarray) -> float:
     return float(np.percentile(finite, 98)) if finite.size else 1.0
 
 
-def _draw(ax, smap: StabilityMap, index: int, home: np.ndarray):
+def draw_force_map(ax, smap: StabilityMap, index: int, home: np.ndarray):
+    """Draw f_{index+1} of ``smap`` on matplotlib axes ``ax``: theta6 across, theta2 up (rad),
+    the f = 0 contour in black and the home pose marked; returns the image (for a colour bar).
+    Used for the docs' figures and by the app's stability map."""
     import matplotlib.colors as mcolors
 
     values = np.where(smap.ok, smap.forces[..., index], np.nan)
@@ -94,7 +97,7 @@ def plot_force(smap: StabilityMap, index: int, out: Path, params: SphericalFinge
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 5.0), dpi=120)
-    image = _draw(ax, smap, index, home_configuration(params))
+    image = draw_force_map(ax, smap, index, home_configuration(params))
     fig.colorbar(image, ax=ax, label=rf"$f_{index + 1}$ [N] (black: $f_{index + 1}$ = 0)")
     ax.set_title(
         rf"Stability condition for $f_{index + 1}$" + "\n" + _title(smap, params), fontsize=9
@@ -115,7 +118,7 @@ def plot_forces(smap: StabilityMap, out: Path, params: SphericalFingerParams) ->
     fig, axes = plt.subplots(2, 2, figsize=(10.0, 8.0), dpi=110)
     home = home_configuration(params)
     for index, ax in enumerate(axes.ravel()):
-        image = _draw(ax, smap, index, home)
+        image = draw_force_map(ax, smap, index, home)
         fig.colorbar(image, ax=ax, label=rf"$f_{index + 1}$ [N]")
         ax.set_title(rf"$f_{index + 1}$ (black: $f_{index + 1}$ = 0)", fontsize=10)
     fig.suptitle(

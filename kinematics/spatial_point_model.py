@@ -189,8 +189,21 @@ def derive_constants(params: SphericalFingerParams) -> _Constants:
     )  # fmt: skip
     th = [np.array(v) for v in home]
 
-    def side(origin, direction, point, normal):
-        return float(_dot(_cross(direction, point - origin), normal))
+    def pick_root(chains: dict, line: tuple[str, str], ends: tuple[str, str], open_: bool):
+        """The root sigma whose assembly has both ``ends`` on the same side of ``line`` (in the
+        finger plane at home, normal +y) when ``open_``, on opposite sides otherwise."""
+
+        def side(p: dict, name: str) -> float:
+            direction = p[line[1]] - p[line[0]]
+            return float(_dot(_cross(direction, p[name] - p[line[0]]), _EY))
+
+        chosen = None
+        for sg, chain in chains.items():
+            p = dict(zip(POINT_NAMES, chain.points, strict=True))
+            same = side(p, ends[0]) * side(p, ends[1]) > 0
+            if same == open_:
+                chosen = sg
+        return chosen
 
     # RSSR at home: choose the root by the assembly mode.
     chains = {
@@ -199,7 +212,6 @@ def derive_constants(params: SphericalFingerParams) -> _Constants:
     }
     probe = chains[1.0]
     pts = dict(zip(POINT_NAMES, probe.points, strict=True))
-    v_home = _EY
     disc_rssr = float(probe.discriminants["rssr"])
     if disc_rssr < 0.0:
         reach = float(np.linalg.norm(pts["P8"] - pts["P5"]))
@@ -214,14 +226,7 @@ def derive_constants(params: SphericalFingerParams) -> _Constants:
             "the RSSR loop (P5, P7, P8, O7) is at a dead point at home "
             "(its two assembly modes coincide); change a2, b2, c2, l2 or delta7"
         )
-    want_open = params.rssr_assembly == "open"
-    sigma_rssr = None
-    for sg, chain in chains.items():
-        p = dict(zip(POINT_NAMES, chain.points, strict=True))
-        axis = p["O7"] - p["O6"]
-        same = side(p["O6"], axis, p["P7"], v_home) * side(p["O6"], axis, p["P8"], v_home) > 0
-        if same == want_open:
-            sigma_rssr = sg
+    sigma_rssr = pick_root(chains, ("O6", "O7"), ("P7", "P8"), params.rssr_assembly == "open")
     if sigma_rssr is None:  # P8 or P7 on the phalanx line: the mode is ambiguous
         raise ValueError("rssr_assembly is ambiguous at home: P7 or P8 lies on the line O6O7")
 
@@ -243,14 +248,9 @@ def derive_constants(params: SphericalFingerParams) -> _Constants:
             "the five-bar loop (P2, P3, P4, P5) is at a dead point at home "
             "(its two assembly modes coincide); change a1, b1, c1 or l1"
         )
-    want_open = params.five_bar_assembly == "open"
-    sigma_five_bar = None
-    for sg, chain in chains.items():
-        p = dict(zip(POINT_NAMES, chain.points, strict=True))
-        axis = p["P6"] - p["P1"]
-        same = side(p["P1"], axis, p["P3"], v_home) * side(p["P1"], axis, p["P4"], v_home) > 0
-        if same == want_open:
-            sigma_five_bar = sg
+    sigma_five_bar = pick_root(
+        chains, ("P1", "P6"), ("P3", "P4"), params.five_bar_assembly == "open"
+    )
     if sigma_five_bar is None:
         raise ValueError("five_bar_assembly is ambiguous at home: P3 or P4 lies on the line P1P6")
 
