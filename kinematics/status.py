@@ -25,6 +25,9 @@ class Status(str, Enum):
     SINGULAR = "singular"
     #: a closed loop of the mechanism cannot be assembled at this pose.
     CANNOT_ASSEMBLE = "cannot_assemble"
+    #: the pose assembles, but two links (or a link and the palm) occupy the same space: the
+    #: pose is physically impossible (``kinematics.interference``).
+    INTERFERENCE = "interference"
 
     def __str__(self) -> str:  # "ok", not "Status.OK"
         return self.value

@@ -1,0 +1,651 @@
+"""Interference: links of a finger, of different fingers, and the palm that occupy the same space.
+
+The bodies are the capsules of :mod:`kinematics.link_shapes` (the same the app draws). A pose
+*interferes* when two checked bodies overlap by more than :data:`INTERFERENCE_TOLERANCE_MM`;
+its clearance is the smallest gap between checked bodies (capsule-capsule distance minus both
+radii; for the palm, the signed distance of a capsule's segment to the palm disc minus its
+radius), negative where they overlap. Which pairs are checked, and why the others are not, is
+stated once here (tables below) and in ``kinematics/README.md``, section "Interference":
+
+* within a finger, every pair of links **not** connected by a joint, except
+  - links sharing a joint (:data:`FINGER_JOINTS`) or meeting at a point where joints coincide by
+    construction (O1 = P1 = P2: palm bracket, proximal link, cross 1, lever; O6 = P5 = P6:
+    coupler, intermediate phalanx, cross 6, rocker): they touch by construction;
+  - pairs of transmission links (:data:`TRANSMISSION_LINKS`): the five-bar, the RSSR and the
+    actuator are planar linkages whose rods the model draws in one plane and a build stacks in
+    parallel layers, so their crossings in the model say nothing about the build;
+  - the housed links (:data:`HOUSED_LINKS`: lever, actuator cylinder and rod): they run in the
+    palm's housing, from the O1 axis on the palm face and from P11 on it, to P9 inside or under
+    the palm; where a build routes them is not modelled (Figure 2, which would place P9 and
+    P11, is lost; their placement is an assumption of the design), so they are checked against
+    nothing;
+* between two fingers, every pair of links except the housed ones;
+* against the palm (the disc of :class:`kinematics.hand.HandParams`: radius ``palm_radius``,
+  ``-palm_thickness <= z <= 0`` in the palm frame H), every link except those mounted on the palm
+  face (:data:`PALM_MOUNTED_LINKS`): the palm bracket P11P1 and the proximal link O2O5 lie on it,
+  the cranks, cross 1 and the lever pivot on the O1 axis, which lies in the face (h = l1/2), and
+  the actuator is fixed to the palm at P11; each touches the face by construction. A crank
+  cannot enter the palm without its far end, O3 or O4, which is the coupler's end: the coupler
+  (checked) reports it.
+
+Units: mm, rad. Batch dimensions first; vectorised over many poses (a user sweeps).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from types import MappingProxyType
+
+import numpy as np
+
+from kinematics._validation import as_float_array
+from kinematics.hand import FINGER_COUNT, HandParams, HandPose, hand_pose
+from kinematics.link_shapes import LINK_CAPSULES, _segment_distance
+from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, SphericalFingerParams
+from kinematics.status import Status
+
+__all__ = [
+    "CONCURRENT_POINTS",
+    "FINGER_JOINTS",
+    "HOUSED_LINKS",
+    "INTERFERENCE_TOLERANCE_MM",
+    "LINK_LABELS",
+    "PALM_MOUNTED_LINKS",
+    "TRANSMISSION_LINKS",
+    "CheckedPair",
+    "InterferenceResult",
+    "InterferingPair",
+    "excluded_finger_pairs",
+    "finger_interference",
+    "hand_interference",
+    "pose_interference",
+]
+
+#: Two bodies interfere when they overlap by more than this (mm). Touching (a gap within the
+#: tolerance either side of 0) is contact, not interference. It lies far above the rounding of
+#: the geometry (~1e-13 mm) and of the palm distance (~1e-7 mm), and far below the thinnest body
+#: (the 2.6 mm transmission rods).
+INTERFERENCE_TOLERANCE_MM: float = 0.01
+
+#: Words for each link in a reason.
+LINK_LABELS: Mapping[str, str] = MappingProxyType({
+    "palm": "palm bracket",
+    "proximal": "proximal link",
+    "crank_1": "crank 1",
+    "crank_2": "crank 2",
+    "coupler": "coupler",
+    "intermediate": "intermediate phalanx",
+    "distal": "distal phalanx",
+    "cross_1": "cross at P1",
+    "cross_6": "cross at P6",
+    "lever": "lever",
+    "five_bar_coupler": "five-bar coupler",
+    "rocker": "rocker",
+    "rssr_rod": "RSSR rod",
+    "actuator_cylinder": "actuator cylinder",
+    "actuator_rod": "actuator rod",
+})  # fmt: skip
+
+#: (link, link, point): the joints of one finger, each joining two links at a named point.
+FINGER_JOINTS: tuple[tuple[str, str, str], ...] = (
+    ("palm", "proximal", "O1"),  # theta1
+    ("proximal", "crank_1", "O2"),  # theta2
+    ("proximal", "crank_2", "O5"),
+    ("crank_1", "coupler", "O3"),
+    ("crank_2", "coupler", "O4"),
+    ("coupler", "intermediate", "O6"),  # theta6
+    ("intermediate", "distal", "O7"),  # theta7
+    ("proximal", "cross_1", "P1"),  # psi1
+    ("cross_1", "lever", "P2"),  # psi2
+    ("coupler", "cross_6", "P6"),  # psi6
+    ("cross_6", "rocker", "P5"),  # psi5
+    ("lever", "five_bar_coupler", "P3"),
+    ("five_bar_coupler", "rocker", "P4"),
+    ("rocker", "rssr_rod", "P7"),  # ball
+    ("rssr_rod", "distal", "P8"),  # ball
+    ("lever", "actuator_rod", "P9"),  # ball
+    ("actuator_rod", "actuator_cylinder", "P10"),  # the actuated prismatic joint
+    ("actuator_cylinder", "palm", "P11"),  # ball
+)
+#: Joint points that coincide by construction: every link with a joint at one of them touches
+#: every other such link there.
+CONCURRENT_POINTS: tuple[tuple[str, ...], ...] = (("O1", "P1", "P2"), ("O6", "P5", "P6"))
+#: The transmission: five-bar (lever, five-bar coupler, rocker), RSSR rod, actuator.
+TRANSMISSION_LINKS: tuple[str, ...] = (
+    "lever",
+    "five_bar_coupler",
+    "rocker",
+    "rssr_rod",
+    "actuator_cylinder",
+    "actuator_rod",
+)
+#: Links in the palm's housing: checked against nothing (see the module docstring).
+HOUSED_LINKS: tuple[str, ...] = ("lever", "actuator_cylinder", "actuator_rod")
+#: Links mounted on the palm face, not checked against the palm.
+PALM_MOUNTED_LINKS: tuple[str, ...] = ("palm", "proximal", "cross_1", *HOUSED_LINKS)
+#: Points of the O1 axis, which lies in the palm face: a capsule starting at one (the cranks at
+#: O2, O5) pivots on the face and is checked against the palm beyond one radius from it.
+PALM_PIVOTS: tuple[str, ...] = ("O1", "O2", "O5", "P1", "P2")
+#: golden-section steps of the segment-to-palm distance: the bracket shrinks to 0.618^n of the
+#: segment, ~1e-10 for n = 48 (1e-8 mm on a 100 mm link; the distance is 1-Lipschitz).
+_PALM_SECTION_STEPS = 48
+#: poses evaluated at once (bounds the memory of a sweep: ~1e3 poses x ~800 capsule pairs).
+_CHUNK = 512
+
+
+def _ordered(a: str, b: str) -> tuple[str, str]:
+    return (a, b) if LINK_NAMES.index(a) <= LINK_NAMES.index(b) else (b, a)
+
+
+@lru_cache(maxsize=1)
+def _within_finger_rules() -> tuple[Mapping[tuple[str, str], str], tuple[tuple[str, str], ...]]:
+    excluded: dict[tuple[str, str], str] = {}
+    for a, b, point in FINGER_JOINTS:
+        excluded[_ordered(a, b)] = f"joined by the joint at {point}"
+    for group in CONCURRENT_POINTS:
+        links = sorted({link for a, b, p in FINGER_JOINTS if p in group for link in (a, b)})
+        for a, b in itertools.combinations(links, 2):
+            excluded.setdefault(
+                _ordered(a, b), f"meet where the joints {' = '.join(group)} coincide"
+            )
+    for a, b in itertools.combinations(LINK_NAMES, 2):
+        key = _ordered(a, b)
+        if key in excluded:
+            continue
+        if a in HOUSED_LINKS or b in HOUSED_LINKS:
+            excluded[key] = "a housed link (lever or actuator) is checked against nothing"
+        elif a in TRANSMISSION_LINKS and b in TRANSMISSION_LINKS:
+            excluded[key] = "transmission rods lie in parallel layers of a build"
+    checked = tuple(
+        _ordered(a, b)
+        for a, b in itertools.combinations(LINK_NAMES, 2)
+        if _ordered(a, b) not in excluded
+    )
+    return MappingProxyType(excluded), checked
+
+
+def excluded_finger_pairs() -> Mapping[tuple[str, str], str]:
+    """Pairs of links of one finger that are not checked, and why (in words).
+
+    Keys are ``(link_a, link_b)`` in the order of :data:`LINK_NAMES`.
+    """
+    return _within_finger_rules()[0]
+
+
+@dataclass(frozen=True)
+class CheckedPair:
+    """One checked pair: ``(finger_a, link_a)`` against ``(finger_b, link_b)``, or the palm.
+
+    ``finger_b`` and ``link_b`` are None for the palm.
+    """
+
+    finger_a: int
+    link_a: str
+    finger_b: int | None
+    link_b: str | None
+
+    @property
+    def with_palm(self) -> bool:
+        return self.link_b is None
+
+
+@dataclass(frozen=True)
+class InterferingPair:
+    """An interfering pair of one pose: which bodies, by how much (mm), in words."""
+
+    finger_a: int
+    link_a: str
+    finger_b: int | None
+    link_b: str | None
+    clearance: float
+    description: str
+
+    @property
+    def with_palm(self) -> bool:
+        return self.link_b is None
+
+
+def _describe(pair: CheckedPair, clearance: float) -> str:
+    first = f"finger {pair.finger_a + 1} {LINK_LABELS[pair.link_a]}"
+    depth = f"{-clearance:.3g} mm"
+    if pair.with_palm:
+        return f"{first} passes through the palm by {depth}"
+    if pair.finger_b == pair.finger_a:
+        return f"{first} intersects its {LINK_LABELS[pair.link_b]} by {depth}"
+    return f"{first} intersects finger {pair.finger_b + 1} {LINK_LABELS[pair.link_b]} by {depth}"
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Capsule index arrays of every checked pair of a set of fingers (design independent)."""
+
+    pairs: tuple[CheckedPair, ...]
+    cap_a: np.ndarray  # (M,) capsule indices of the link-link capsule pairs
+    cap_b: np.ndarray
+    link_starts: np.ndarray  # (P_link,) start of each link pair's run in cap_a
+    palm_caps: np.ndarray  # (K,) capsule indices checked against the palm
+    palm_starts: np.ndarray  # (P_palm,) start of each (finger, link)'s run in palm_caps
+    palm_pivot: np.ndarray  # (K,) bool: the capsule starts at a pivot on the O1 axis
+    incidence: np.ndarray  # (P, F, L) bool: the links each pair involves
+    pair_fingers: np.ndarray  # (P, 2) int: the fingers of each pair (-1 for the palm)
+
+
+def _capsule_indices(fingers: tuple[int, ...]) -> dict[tuple[int, str], list[int]]:
+    """(finger, link) -> indices of its capsules in :func:`hand_capsules` order (F fingers)."""
+    per_finger = sum(len(LINK_CAPSULES[link]) for link in LINK_NAMES)
+    out: dict[tuple[int, str], list[int]] = {}
+    for slot, finger in enumerate(fingers):
+        index = slot * per_finger
+        for link in LINK_NAMES:
+            count = len(LINK_CAPSULES[link])
+            out[(finger, link)] = list(range(index, index + count))
+            index += count
+    return out
+
+
+@lru_cache(maxsize=8)
+def _plan(fingers: tuple[int, ...], with_palm: bool) -> _Plan:
+    _, within = _within_finger_rules()
+    caps = _capsule_indices(fingers)
+    link_pairs: list[CheckedPair] = []
+    for finger in fingers:
+        link_pairs += [CheckedPair(finger, a, finger, b) for a, b in within]
+    checked = [link for link in LINK_NAMES if link not in HOUSED_LINKS]
+    for fa, fb in itertools.combinations(fingers, 2):
+        link_pairs += [CheckedPair(fa, a, fb, b) for a in checked for b in checked]
+    cap_a, cap_b, starts = [], [], []
+    for pair in link_pairs:
+        starts.append(len(cap_a))
+        for i, j in itertools.product(
+            caps[(pair.finger_a, pair.link_a)], caps[(pair.finger_b, pair.link_b)]
+        ):
+            cap_a.append(i)
+            cap_b.append(j)
+    palm_pairs: list[CheckedPair] = []
+    palm_caps, palm_starts, palm_pivot = [], [], []
+    if with_palm:
+        for finger in fingers:
+            for link in LINK_NAMES:
+                if link in PALM_MOUNTED_LINKS:
+                    continue
+                palm_pairs.append(CheckedPair(finger, link, None, None))
+                palm_starts.append(len(palm_caps))
+                palm_caps += caps[(finger, link)]
+                palm_pivot += [capsule[0] in PALM_PIVOTS for capsule in LINK_CAPSULES[link]]
+    pairs = tuple(link_pairs + palm_pairs)
+    slot = {finger: k for k, finger in enumerate(fingers)}
+    incidence = np.zeros((len(pairs), len(fingers), len(LINK_NAMES)), dtype=bool)
+    pair_fingers = np.full((len(pairs), 2), -1, dtype=int)
+    for p, pair in enumerate(pairs):
+        incidence[p, slot[pair.finger_a], LINK_NAMES.index(pair.link_a)] = True
+        pair_fingers[p, 0] = slot[pair.finger_a]
+        if not pair.with_palm:
+            incidence[p, slot[pair.finger_b], LINK_NAMES.index(pair.link_b)] = True
+            pair_fingers[p, 1] = slot[pair.finger_b]
+    return _Plan(
+        pairs=pairs,
+        cap_a=np.array(cap_a, dtype=int),
+        cap_b=np.array(cap_b, dtype=int),
+        link_starts=np.array(starts, dtype=int),
+        palm_caps=np.array(palm_caps, dtype=int),
+        palm_starts=np.array(palm_starts, dtype=int),
+        palm_pivot=np.array(palm_pivot, dtype=bool),
+        incidence=incidence,
+        pair_fingers=pair_fingers,
+    )
+
+
+def _palm_signed_distance(p: np.ndarray, radius: float, thickness: float) -> np.ndarray:
+    """Signed distance (mm) of points ``(..., 3)`` (palm frame) to the palm disc, < 0 inside."""
+    dr = np.hypot(p[..., 0], p[..., 1]) - radius
+    dz = np.abs(p[..., 2] + 0.5 * thickness) - 0.5 * thickness
+    outside = np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0))
+    return outside + np.minimum(np.maximum(dr, dz), 0.0)
+
+
+def _segment_palm_distance(
+    a: np.ndarray, b: np.ndarray, radius: float, thickness: float
+) -> np.ndarray:
+    """Smallest signed distance (mm) of the segments [a, b] ``(..., 3)`` to the palm disc.
+
+    The signed distance to a convex body is a convex function, hence convex along a segment: a
+    golden-section search over the segment's parameter finds its minimum (bracket 0.618^48 of
+    the segment; the endpoints are included).
+    """
+    d = b - a
+
+    def f(s: np.ndarray) -> np.ndarray:
+        return _palm_signed_distance(a + s[..., None] * d, radius, thickness)
+
+    shape = a.shape[:-1]
+    inv_phi = (math.sqrt(5.0) - 1.0) / 2.0
+    lo = np.zeros(shape)
+    hi = np.ones(shape)
+    c = hi - inv_phi * (hi - lo)
+    e = lo + inv_phi * (hi - lo)
+    fc, fe = f(c), f(e)
+    for _ in range(_PALM_SECTION_STEPS):
+        left = fc <= fe  # the minimum lies in [lo, e]
+        hi = np.where(left, e, hi)
+        lo = np.where(left, lo, c)
+        new = np.where(left, hi - inv_phi * (hi - lo), lo + inv_phi * (hi - lo))
+        fnew = f(new)
+        c, e, fc, fe = (
+            np.where(left, new, e),
+            np.where(left, c, new),
+            np.where(left, fnew, fe),
+            np.where(left, fc, fnew),
+        )
+    ends = np.minimum(f(np.zeros(shape)), f(np.ones(shape)))
+    return np.minimum(np.minimum(fc, fe), ends)
+
+
+def _pair_clearances(
+    start: np.ndarray, end: np.ndarray, radius: np.ndarray, plan: _Plan, palm
+) -> np.ndarray:
+    """``(N, P)`` clearance of every checked pair (mm), from capsules ``(N, n, 3)``."""
+    out = []
+    if plan.cap_a.size:
+        i, j = plan.cap_a, plan.cap_b
+        gap = _segment_distance(start[:, i], end[:, i], start[:, j], end[:, j])
+        gap = gap - (radius[i] + radius[j])
+        out.append(np.minimum.reduceat(gap, plan.link_starts, axis=-1))
+    if plan.palm_caps.size:
+        k = plan.palm_caps
+        a, b = start[:, k], end[:, k]
+        pivot = plan.palm_pivot  # (K,) True: the capsule starts at a pivot on the palm face
+        if np.any(pivot):
+            # beyond one radius from the pivot, the centre line (the palm is recessed there)
+            length = np.linalg.norm(b - a, axis=-1, keepdims=True)
+            trim = np.where(length > 0.0, radius[k][:, None] / np.maximum(length, 1e-300), 0.0)
+            trim = np.minimum(trim, 1.0)
+            a = np.where(pivot[:, None], a + trim * (b - a), a)
+        gap = _segment_palm_distance(a, b, *palm) - np.where(pivot, 0.0, radius[k])
+        out.append(np.minimum.reduceat(gap, plan.palm_starts, axis=-1))
+    return np.concatenate(out, axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class InterferenceResult:
+    """Interference of a batch of poses (mm).
+
+    Attributes (batch shape ``(...)``; F = 3 fingers for :func:`hand_interference`; for
+    :func:`finger_interference` the finger axis is absent):
+        clearance: ``(...)`` mm, the smallest gap over the checked pairs (capsule distance minus
+            both radii; against the palm, signed distance minus the radius); negative: overlap.
+            NaN where no finger assembles (status says why).
+        link_clearance: ``(..., F, L)`` mm, the smallest gap of each link over its checked
+            pairs (+inf for a link checked against nothing, NaN where its finger does not
+            assemble); L = len(LINK_NAMES).
+        colliding_links: ``(..., F, L)`` bool: the link takes part in an interfering pair.
+        status: ``(...)`` str: ``interference`` where a pair overlaps by more than
+            :data:`INTERFERENCE_TOLERANCE_MM`; the engine's status (cannot_assemble,
+            outside_joint_limits) where a finger does not assemble; ``ok`` otherwise.
+        finger_status: ``(..., F)`` str: the same per finger (interference where one of its
+            links interferes).
+        reason: ``(...)`` str: the worst pair in words ("finger 2 distal phalanx intersects
+            finger 3 intermediate phalanx by 3.2 mm"); empty when ok.
+        pair_clearance: ``(..., P)`` mm, the gap of every checked pair (``checked_pairs``).
+        checked_pairs: the P :class:`CheckedPair` in the order of ``pair_clearance``.
+        fingers: the finger indices of the F axis.
+    """
+
+    clearance: np.ndarray
+    link_clearance: np.ndarray
+    colliding_links: np.ndarray
+    status: np.ndarray
+    finger_status: np.ndarray
+    reason: np.ndarray
+    pair_clearance: np.ndarray
+    checked_pairs: tuple[CheckedPair, ...]
+    fingers: tuple[int, ...]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """``(...)`` bool: assembled and no interference."""
+        return self.status == Status.OK.value
+
+    @property
+    def interferes(self) -> np.ndarray:
+        """``(...)`` bool: an interfering pair exists."""
+        return self.status == Status.INTERFERENCE.value
+
+    def pairs_at(self, *index: int) -> tuple[InterferingPair, ...]:
+        """The interfering pairs of the pose at ``index`` (none for one pose), worst first."""
+        values = np.asarray(self.pair_clearance[index])
+        if values.ndim != 1:
+            raise ValueError(
+                f"index {index} must select one pose of batch shape {self.clearance.shape}"
+            )
+        hits = np.flatnonzero(values < -INTERFERENCE_TOLERANCE_MM)
+        hits = hits[np.argsort(values[hits], kind="stable")]
+        return tuple(
+            InterferingPair(
+                finger_a=p.finger_a, link_a=p.link_a, finger_b=p.finger_b, link_b=p.link_b,
+                clearance=float(values[h]), description=_describe(p, float(values[h])),
+            )
+            for h in hits
+            for p in (self.checked_pairs[h],)
+        )  # fmt: skip
+
+    @property
+    def pairs(self) -> tuple[InterferingPair, ...]:
+        """The interfering pairs of a single pose (batch shape ()), worst first."""
+        if self.clearance.shape != ():
+            raise ValueError(
+                "pairs is defined for one pose; this result holds a batch of shape "
+                f"{self.clearance.shape}: use pairs_at(index)"
+            )
+        return self.pairs_at()
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array = np.array(array)
+    array.setflags(write=False)
+    return array
+
+
+_EVALUABLE = (Status.OK.value, Status.SINGULAR.value)
+
+
+def _evaluate(
+    start: np.ndarray,
+    end: np.ndarray,
+    radius: np.ndarray,
+    finger_status: np.ndarray,
+    finger_reason: np.ndarray,
+    fingers: tuple[int, ...],
+    palm: tuple[float, float] | None,
+) -> dict[str, np.ndarray]:
+    """Everything of :class:`InterferenceResult` for capsules ``(N, n, 3)`` in the palm frame.
+
+    ``finger_status`` / ``finger_reason``: ``(N, F)`` the engine's status of each finger.
+    """
+    plan = _plan(fingers, palm is not None)
+    n = start.shape[0]
+    count = len(plan.pairs)
+    pair = np.empty((n, count))
+    for lo in range(0, n, _CHUNK):
+        hi = min(lo + _CHUNK, n)
+        pair[lo:hi] = _pair_clearances(start[lo:hi], end[lo:hi], radius, plan, palm)
+    assembled = np.isin(finger_status, _EVALUABLE)  # (N, F)
+    a_ok = assembled[:, plan.pair_fingers[:, 0]]
+    b_idx = np.where(plan.pair_fingers[:, 1] >= 0, plan.pair_fingers[:, 1], 0)
+    b_ok = np.where(plan.pair_fingers[:, 1] >= 0, assembled[:, b_idx], True)
+    valid = a_ok & b_ok  # (N, P)
+    pair = np.where(valid, pair, np.nan)
+    hit = valid & (pair < -INTERFERENCE_TOLERANCE_MM)
+    masked = np.where(valid, pair, np.inf)
+    worst = np.argmin(masked, axis=-1)
+    clearance = np.take_along_axis(masked, worst[:, None], -1)[:, 0]
+    clearance = np.where(np.any(valid, axis=-1), clearance, np.nan)
+    f_count, l_count = plan.incidence.shape[1:]
+    incidence = plan.incidence.reshape(count, -1)
+    colliding = (hit.astype(float) @ incidence.astype(float)) > 0.0
+    link_clear = np.full((n, f_count * l_count), np.inf)
+    for column in range(f_count * l_count):
+        rows = np.flatnonzero(incidence[:, column])
+        if rows.size:
+            link_clear[:, column] = np.min(masked[:, rows], axis=-1)
+    link_clear = link_clear.reshape(n, f_count, l_count)
+    link_clear = np.where(assembled[:, :, None], link_clear, np.nan)
+    colliding = colliding.reshape(n, f_count, l_count)
+    f_status = np.where(
+        assembled,
+        np.where(np.any(colliding, axis=-1), Status.INTERFERENCE.value, Status.OK.value),
+        finger_status,
+    ).astype("<U20")
+    status = np.full(n, Status.OK.value, dtype="<U20")
+    reason = np.full(n, "", dtype=object)
+    interfering = np.any(hit, axis=-1)
+    for k in np.flatnonzero(interfering):
+        status[k] = Status.INTERFERENCE.value
+        reason[k] = _describe(plan.pairs[worst[k]], float(pair[k, worst[k]]))
+    broken = ~assembled
+    for k in np.flatnonzero(np.any(broken, axis=-1)):
+        slot = int(np.flatnonzero(broken[k])[0])
+        status[k] = finger_status[k, slot]
+        reason[k] = f"finger {fingers[slot] + 1}: {finger_reason[k, slot]}" + (
+            f"; and {reason[k]}" if reason[k] else ""
+        )
+    return {
+        "clearance": clearance,
+        "link_clearance": link_clear,
+        "colliding_links": colliding,
+        "status": status,
+        "finger_status": f_status,
+        "reason": reason.astype(str),
+        "pair_clearance": pair,
+        "checked_pairs": plan.pairs,
+    }
+
+
+def _finish(values: dict, batch: tuple[int, ...], fingers: tuple[int, ...], squeeze: bool):
+    def shaped(key: str, tail: int) -> np.ndarray:
+        array = values[key]
+        out = array.reshape(*batch, *array.shape[1:]) if tail else array.reshape(batch)
+        if squeeze and key in ("link_clearance", "colliding_links", "finger_status"):
+            out = out[..., 0, :] if key != "finger_status" else out[..., 0]
+        return _read_only(out)
+
+    return InterferenceResult(
+        clearance=shaped("clearance", 0),
+        link_clearance=shaped("link_clearance", 2),
+        colliding_links=shaped("colliding_links", 2),
+        status=shaped("status", 0),
+        finger_status=shaped("finger_status", 1),
+        reason=shaped("reason", 0),
+        pair_clearance=shaped("pair_clearance", 1),
+        checked_pairs=values["checked_pairs"],
+        fingers=fingers,
+    )
+
+
+def _check_hand(hand: object) -> HandParams:
+    if hand is None:
+        return HandParams()
+    if isinstance(hand, SphericalFingerParams):
+        return HandParams(finger=hand)
+    if not isinstance(hand, HandParams):
+        raise TypeError(
+            f"params must be a HandParams or a SphericalFingerParams; got {type(hand).__name__}"
+        )
+    return hand
+
+
+def pose_interference(pose: HandPose, hand: HandParams | None = None) -> InterferenceResult:
+    """:func:`hand_interference` of an already computed :func:`kinematics.hand.hand_pose`.
+
+    Args:
+        pose: the hand at postures of batch shape ``(...)`` (computed with ``hand``).
+        hand: the hand (its palm); ``HandParams()`` by default.
+    """
+    hand = _check_hand(hand)
+    if not isinstance(pose, HandPose):
+        raise TypeError(f"pose must be a HandPose; got {type(pose).__name__}")
+    points = np.asarray(pose.points)
+    batch = points.shape[:-3]
+    flat = points.reshape(-1, FINGER_COUNT, len(POINT_NAMES), 3)
+    start, end, radius = _capsule_arrays(flat)
+    fingers = tuple(range(FINGER_COUNT))
+    values = _evaluate(
+        start, end, radius,
+        np.asarray(pose.status).reshape(-1, FINGER_COUNT),
+        np.asarray(pose.reason).reshape(-1, FINGER_COUNT),
+        fingers, (hand.palm_radius, hand.palm_thickness),
+    )  # fmt: skip
+    return _finish(values, batch, fingers, squeeze=False)
+
+
+def _capsule_arrays(points: np.ndarray):
+    """Capsule ends ``(N, F n, 3)`` and radii ``(F n,)`` from points ``(N, F, 25, 3)``."""
+    from kinematics.link_shapes import _A, _B, _RADIUS
+
+    n, f = points.shape[:2]
+    start = points[:, :, _A, :].reshape(n, f * _A.size, 3)
+    end = points[:, :, _B, :].reshape(n, f * _B.size, 3)
+    return start, end, np.tile(_RADIUS, f)
+
+
+def hand_interference(q: object, hand: HandParams | None = None) -> InterferenceResult:
+    """Interference of the three fingers with each other, within each finger and with the palm.
+
+    Args:
+        q: ``(..., 3, 4)`` float, rad: per finger (theta1, theta2, theta6, theta7).
+        hand: the hand; ``HandParams()`` by default.
+
+    Returns:
+        :class:`InterferenceResult` of batch shape ``q.shape[:-2]``, F = 3 fingers.
+
+    Raises:
+        ValueError: ``q`` has the wrong shape or a NaN/inf entry.
+        TypeError: ``hand`` is not a :class:`HandParams`.
+    """
+    hand = _check_hand(hand)
+    q = as_float_array("q", q, (FINGER_COUNT, 4))
+    return pose_interference(hand_pose(q, hand), hand)
+
+
+def finger_interference(
+    q: object, params: HandParams | SphericalFingerParams | None = None, *, finger: int = 0
+) -> InterferenceResult:
+    """Interference of one finger with itself and with the palm (the other fingers absent).
+
+    Args:
+        q: ``(..., 4)`` float, rad: (theta1, theta2, theta6, theta7).
+        params: the hand whose palm the finger stands on (a :class:`SphericalFingerParams` means
+            ``HandParams(finger=params)``: the default placement); ``HandParams()`` by default.
+        finger: 0, 1 or 2: where on the palm it stands (the palm's edge is the only
+            difference).
+
+    Returns:
+        :class:`InterferenceResult` of batch shape ``q.shape[:-1]``; ``link_clearance`` and
+        ``colliding_links`` are ``(..., L)``, ``finger_status`` ``(...)``.
+
+    Raises:
+        ValueError: ``q`` has the wrong shape or a NaN/inf entry; ``finger`` not 0-2.
+        TypeError: ``params`` of the wrong type.
+    """
+    from kinematics.hand import _check_finger, _constants
+    from kinematics.spherical_finger import finger_geometry
+
+    hand = _check_hand(params)
+    finger = _check_finger(finger)
+    q = as_float_array("q", q, (4,))
+    batch = q.shape[:-1]
+    geometry = finger_geometry(q.reshape(-1, 4), hand.finger)
+    consts = _constants(hand)
+    rotation, origin = consts.rotations[finger], consts.origins[finger]
+    points = np.asarray(geometry.points) @ rotation.T + origin  # (N, 25, 3) in H
+    start, end, radius = _capsule_arrays(points[:, None])
+    values = _evaluate(
+        start, end, radius,
+        np.asarray(geometry.status).reshape(-1, 1),
+        np.asarray(geometry.reason).reshape(-1, 1),
+        (finger,), (hand.palm_radius, hand.palm_thickness),
+    )  # fmt: skip
+    return _finish(values, batch, (finger,), squeeze=True)
