@@ -3,72 +3,30 @@
 One mesh per rigid link of :data:`kinematics.spherical_finger.LINK_NAMES`, in that link's own
 frame (the frame :func:`kinematics.spherical_finger.finger_geometry` returns for it), so a pose
 change only moves the link's scene node; a design change regenerates the vertices. Link
-outlines follow the named points each link carries (capsules between them); the sizes below are
-drawing-only (no paper gives them) and change no kinematics. Vertices are in mm here; the scene
-converts them to metres in one place (:mod:`app.units`).
+outlines are the core's surface model, :data:`kinematics.link_shapes.LINK_CAPSULES` (capsules
+between named points, spheres at hubs): what is drawn is what the interference check uses.
+Vertices are in mm here; the scene converts them to metres in one place (:mod:`app.units`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import trimesh
 
+from kinematics.link_shapes import CONTACT_LINKS, LINK_CAPSULES
+from kinematics.link_shapes import TRANSMISSION_LINKS as _TRANSMISSION_LINKS
 from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, FingerGeometry
 
 #: Which force f_i (0-based) each phalanx link carries: S1 on crank 1, S2 on crank 2 (the two
 #: alpha-links of the spherical mechanism), S3 on the intermediate, S4 on the distal phalanx.
-FORCE_LINKS: dict[str, int] = {"crank_1": 0, "crank_2": 1, "intermediate": 2, "distal": 3}
+FORCE_LINKS: dict[str, int] = {link: k for k, link in enumerate(CONTACT_LINKS)}
 
 #: Links that make up the transmission (five-bar, RSSR, actuator): drawn thin, toggled together.
-TRANSMISSION_LINKS: tuple[str, ...] = (
-    "lever",
-    "five_bar_coupler",
-    "rocker",
-    "rssr_rod",
-    "actuator_cylinder",
-    "actuator_rod",
-)
+#: (The core's classification, :data:`kinematics.link_shapes.TRANSMISSION_LINKS`.)
+TRANSMISSION_LINKS: tuple[str, ...] = _TRANSMISSION_LINKS
 
-
-@dataclass(frozen=True)
-class LinkDrawing:
-    """Drawing sizes (mm): no paper gives them; they change no kinematics."""
-
-    phalanx_radius: float = 4.5
-    crank_radius: float = 4.0
-    structure_radius: float = 3.0
-    transmission_radius: float = 1.3
-    actuator_radius: float = 2.4
-    hub_radius: float = 3.5
-    patch_radius: float = 4.2
-
-
-#: The segments (point, point, radius field) drawn for each link; hubs are spheres at points.
-LINK_SEGMENTS: dict[str, tuple[tuple[str, str, str], ...]] = {
-    "palm": (("P11", "P1", "structure_radius"),),
-    "proximal": (("O2", "O5", "structure_radius"),),
-    "crank_1": (("O2", "O3", "crank_radius"),),
-    "crank_2": (("O5", "O4", "crank_radius"),),
-    "coupler": (("O3", "O4", "structure_radius"),),
-    "intermediate": (("O6", "O7", "phalanx_radius"),),
-    "distal": (("O7", "tip", "phalanx_radius"), ("O7", "P8", "transmission_radius")),
-    "cross_1": (),
-    "cross_6": (),
-    "lever": (("P2", "P3", "transmission_radius"), ("P2", "P9", "transmission_radius")),
-    "five_bar_coupler": (("P3", "P4", "transmission_radius"),),
-    "rocker": (("P5", "P4", "transmission_radius"), ("P5", "P7", "transmission_radius")),
-    "rssr_rod": (("P7", "P8", "transmission_radius"),),
-    "actuator_cylinder": (("P11", "P10", "actuator_radius"),),
-    "actuator_rod": (("P9", "P10", "transmission_radius"),),
-}
-LINK_HUBS: dict[str, tuple[str, ...]] = {
-    "cross_1": ("P1",),
-    "cross_6": ("P6",),
-    "proximal": ("P1",),
-    "distal": ("tip",),
-}
+#: Radius of the contact patch drawn at each S_i (mm; a marker, not a body).
+PATCH_RADIUS_MM = 4.2
 
 
 def segment_capsule(
@@ -96,9 +54,7 @@ def _sphere(centre: np.ndarray, radius: float) -> trimesh.Trimesh:
     return sphere
 
 
-def link_meshes(
-    home: FingerGeometry, drawing: LinkDrawing = LinkDrawing()
-) -> dict[str, trimesh.Trimesh]:
+def link_meshes(home: FingerGeometry) -> dict[str, trimesh.Trimesh]:
     """One mesh (mm, in the link's frame) per link that has something to draw.
 
     Args:
@@ -118,20 +74,21 @@ def link_meshes(
             return to_local[:3, :3] @ points[name] + to_local[:3, 3]
 
         parts = []
-        for a, b, size in LINK_SEGMENTS.get(link, ()):
-            part = segment_capsule(local(a), local(b), getattr(drawing, size))
+        for a, b, radius in LINK_CAPSULES.get(link, ()):
+            if a == b:  # a joint hub
+                parts.append(_sphere(local(a), radius))
+                continue
+            part = segment_capsule(local(a), local(b), radius)
             if part is not None:
                 parts.append(part)
-        for name in LINK_HUBS.get(link, ()):
-            parts.append(_sphere(local(name), drawing.hub_radius))
         if parts:
             meshes[link] = trimesh.util.concatenate(parts)
     return meshes
 
 
-def patch_mesh(drawing: LinkDrawing = LinkDrawing()) -> trimesh.Trimesh:
+def patch_mesh(radius_mm: float = PATCH_RADIUS_MM) -> trimesh.Trimesh:
     """The contact patch drawn at each S_i (mm, centred at the origin)."""
-    return _sphere(np.zeros(3), drawing.patch_radius)
+    return _sphere(np.zeros(3), radius_mm)
 
 
 def palm_mesh(radius_mm: float, thickness_mm: float) -> trimesh.Trimesh:

@@ -44,7 +44,7 @@ import numpy as np
 
 from kinematics._validation import as_float_array
 from kinematics.hand import FINGER_COUNT, HandParams, HandPose, hand_pose
-from kinematics.link_shapes import LINK_CAPSULES, _segment_distance
+from kinematics.link_shapes import LINK_CAPSULES, TRANSMISSION_LINKS, _segment_distance
 from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, SphericalFingerParams
 from kinematics.status import Status
 
@@ -114,15 +114,6 @@ FINGER_JOINTS: tuple[tuple[str, str, str], ...] = (
 #: Joint points that coincide by construction: every link with a joint at one of them touches
 #: every other such link there.
 CONCURRENT_POINTS: tuple[tuple[str, ...], ...] = (("O1", "P1", "P2"), ("O6", "P5", "P6"))
-#: The transmission: five-bar (lever, five-bar coupler, rocker), RSSR rod, actuator.
-TRANSMISSION_LINKS: tuple[str, ...] = (
-    "lever",
-    "five_bar_coupler",
-    "rocker",
-    "rssr_rod",
-    "actuator_cylinder",
-    "actuator_rod",
-)
 #: Links in the palm's housing: checked against nothing (see the module docstring).
 HOUSED_LINKS: tuple[str, ...] = ("lever", "actuator_cylinder", "actuator_rod")
 #: Links mounted on the palm face, not checked against the palm.

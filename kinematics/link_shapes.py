@@ -50,6 +50,7 @@ __all__ = [
     "LINK_CAPSULES",
     "PHALANX_RADIUS_MM",
     "STRUCTURE_RADIUS_MM",
+    "TRANSMISSION_LINKS",
     "TRANSMISSION_RADIUS_MM",
     "Capsules",
     "finger_capsules",
@@ -72,6 +73,16 @@ HUB_RADIUS_MM: float = 3.5
 
 #: The links that carry the contact points S1..S4, in the order of the forces f1..f4.
 CONTACT_LINKS: tuple[str, ...] = ("crank_1", "crank_2", "intermediate", "distal")
+#: The transmission: the five-bar (lever, five-bar coupler, rocker), the RSSR rod and the
+#: actuator (cylinder and rod). The other links are the finger's structure.
+TRANSMISSION_LINKS: tuple[str, ...] = (
+    "lever",
+    "five_bar_coupler",
+    "rocker",
+    "rssr_rod",
+    "actuator_cylinder",
+    "actuator_rod",
+)
 
 #: link -> ((point_a, point_b, radius_mm), ...): the capsules of each link, in the link's points
 #: (:data:`kinematics.spherical_finger.LINK_POINTS`, and P1 for the palm: the O1 axis lies on it).
