@@ -123,6 +123,7 @@ _LIMIT_SLACK = 1.0e-12
 _COMPLEX_STEP = 1.0e-30
 #: grid per joint on which the joint-limit box is checked to assemble (HandParams validation).
 _BOX_CHECK_NODES = 9
+_BOX_CHECK_THETA1_NODES = 5
 
 _DEFAULT_RING_RADIUS = 60.0
 
@@ -189,11 +190,18 @@ class HandParams:
             the cylindrical preset (0: the x axis).
         palm_radius: mm, radius of the palm disc (drawing; every G_i must lie inside it).
         palm_thickness: mm (drawing): the palm occupies -palm_thickness <= z <= 0.
-        theta2_range: ``(low, high)`` rad: theta2 limits of the IK and the presets, within the
-            working mode (-pi, 0) of the spherical 4R and containing home. Default (-170, -10)
-            deg: 10 deg clear of the 4R's mode-change points (0 and -pi).
-        theta6_flexion, theta7_flexion: ``(low, high)`` rad, relative to the home value: limits
-            of theta6 and theta7 for the IK (home = straight finger). Default (0, 90) deg: from
+        theta1_flexion: ``(low, high)`` rad, relative to home: the stops of the proximal joint
+            theta1 (the joint the actuator closes). Default (0, 60) deg: home is the open stop
+            (opening further puts the five-bar coupler into the palm at 1.1 deg), and the finger
+            closes by up to 60 deg, where the straight finger still stands 30 deg above the palm
+            face (it lies on the palm at 90 deg).
+        theta2_range: ``(low, high)`` rad: the stops of theta2, within the working mode
+            (-pi, 0) of the spherical 4R and containing home. Default (-160, -40) deg: the
+            straight finger is free of interference over it (its cranks meet the intermediate
+            phalanx beyond about -165 and -30 deg, and each other nearer the 4R's mode-change
+            points); the finger plane turns by -71 to +70 deg.
+        theta6_flexion, theta7_flexion: ``(low, high)`` rad, relative to the home value: the
+            stops of theta6 and theta7 (home = straight finger). Default (0, 90) deg: from
             straight to a right angle at each joint, no hyperextension, as for the coupled finger.
 
     Raises:
@@ -211,7 +219,8 @@ class HandParams:
     opposition_angle: float = 0.0
     palm_radius: float = 90.0
     palm_thickness: float = 20.0
-    theta2_range: tuple[float, float] = (-170.0 * _DEG, -10.0 * _DEG)
+    theta1_flexion: tuple[float, float] = (0.0, 60.0 * _DEG)
+    theta2_range: tuple[float, float] = (-160.0 * _DEG, -40.0 * _DEG)
     theta6_flexion: tuple[float, float] = (0.0, 90.0 * _DEG)
     theta7_flexion: tuple[float, float] = (0.0, 90.0 * _DEG)
 
@@ -303,7 +312,7 @@ class HandParams:
                 f"theta2 = {home[1]!r} rad (the neutral preset)"
             )
         set_(self, "theta2_range", (low2, high2))
-        for name in ("theta6_flexion", "theta7_flexion"):
+        for name in ("theta1_flexion", "theta6_flexion", "theta7_flexion"):
             low, high = _ordered_pair(name, getattr(self, name), "rad")
             if not (low <= 0.0 <= high and high - low < 2.0 * math.pi):
                 raise ValueError(
@@ -317,7 +326,7 @@ class HandParams:
 
     @property
     def joint_limits(self) -> np.ndarray:
-        """``(4, 2)`` rad: (low, high) of theta1 (fixed at home), theta2, theta6, theta7."""
+        """``(4, 2)`` rad: the stops (low, high) of theta1, theta2, theta6 and theta7."""
         return _constants(self).limits.copy()
 
     @property
@@ -434,7 +443,7 @@ def _constants(params: HandParams) -> _HandConstants:
     frames[:, :3, 3] = origins
     frames[:, 3, 3] = 1.0
     limits = np.array([
-        [home[0], home[0]],
+        [home[0] + params.theta1_flexion[0], home[0] + params.theta1_flexion[1]],
         list(params.theta2_range),
         [home[2] + params.theta6_flexion[0], home[2] + params.theta6_flexion[1]],
         [home[3] + params.theta7_flexion[0], home[3] + params.theta7_flexion[1]],
@@ -452,19 +461,23 @@ def _constants(params: HandParams) -> _HandConstants:
 
 
 def _check_box_assembles(params: HandParams, limits: np.ndarray) -> None:
-    """Every pose of the joint-limit box (theta1 at home) must assemble: checked on a grid."""
-    axes = [np.linspace(lo, hi, _BOX_CHECK_NODES) for lo, hi in limits[1:]]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    q = np.column_stack([np.full(len(grid), limits[0, 0]), grid])
+    """Every pose of the joint-limit box must assemble: checked on a grid.
+
+    theta1 turns the whole finger about the O1 axis and enters only the actuator's loop (P11 is
+    on the palm), so it gets fewer nodes than the joints that close the 4R, five-bar and RSSR.
+    """
+    axes = [np.linspace(*limits[0], _BOX_CHECK_THETA1_NODES)]
+    axes += [np.linspace(lo, hi, _BOX_CHECK_NODES) for lo, hi in limits[1:]]
+    q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 4)
     geometry = finger_geometry(q, params.finger)
     bad = np.flatnonzero(~geometry.ok)
     if bad.size:
         first = q[bad[0]]
         raise ValueError(
-            "the joint limits (HandParams.theta2_range, theta6_flexion, theta7_flexion) must lie "
-            "where the finger assembles; at (theta2, theta6, theta7) = "
-            f"({first[1] / _DEG:.4g}, {first[2] / _DEG:.4g}, {first[3] / _DEG:.4g}) deg: "
-            f"{geometry.reason[bad[0]]}"
+            "the joint limits (HandParams.theta1_flexion, theta2_range, theta6_flexion, "
+            "theta7_flexion) must lie where the finger assembles; at (theta1, theta2, theta6, "
+            f"theta7) = ({first[0] / _DEG:.4g}, {first[1] / _DEG:.4g}, {first[2] / _DEG:.4g}, "
+            f"{first[3] / _DEG:.4g}) deg: {geometry.reason[bad[0]]}"
         )
 
 
@@ -973,48 +986,66 @@ def solve_fingertip_ik(
     finger: int = 0,
     initial: object = None,
     frame: str = "palm",
+    posture: object = None,
+    avoid_interference: bool = True,
 ) -> FingertipIKResult:
-    """Joint angles of one finger that put its fingertip at ``target`` (theta1 at home).
+    """Joint angles of one finger that put its fingertip at ``target``, free of interference.
 
-    Solves for (theta2, theta6, theta7) within :attr:`HandParams.joint_limits`, using the
-    structure of the finger: the fingertip lies in the finger plane, which passes through C with
-    the O6 axis as normal and turns with theta2 only, and within that plane the phalanges are a
+    Solves for (theta2, theta6, theta7) within :attr:`HandParams.joint_limits`, theta1 held (at
+    ``initial``'s theta1, clipped to its stops, else at home), using the structure of the
+    finger: theta1 turns the finger rigidly about the O1 axis, so the target is turned back to
+    theta1 home; there the fingertip lies in the finger plane, which passes through C with the
+    O6 axis as normal and turns with theta2 only, and within that plane the phalanges are a
     planar 2R (l2, l3) from P6. So
 
     1. theta2: every root in the range of y_c(theta2) . (target - C) = 0 (the plane that
        contains the target; tabulated sign changes, then Newton with a complex-step derivative);
     2. theta6, theta7: the 2R's inverse in that plane, both elbows, kept if within the limits;
     3. each solution is polished by a box-constrained damped least squares (Levenberg-Marquardt)
-       on the fingertip with its exact Jacobian (complex step); the one nearest ``initial``
-       (else nearest home) is returned;
-    4. if none reaches the target, the nearest pose within the limits: the distance (offset
+       on the fingertip with its exact Jacobian (complex step);
+    4. with ``avoid_interference``, every solution is checked by
+       :func:`kinematics.interference.finger_interference` (the finger with itself and the palm)
+       or, given ``posture``, :func:`kinematics.interference.hand_interference` with the other
+       fingers where ``posture`` holds them; a solution that interferes is rejected;
+    5. among the solutions left, the one nearest ``initial`` (else home) in joint space;
+    6. if none reaches the target, the nearest pose within the limits: the distance (offset
        from the plane, and in-plane distance to the 2R's bounded workspace, in closed form) is
-       minimised over theta2 on a table and finer grids, then polished by the same damped
-       least squares.
+       minimised over theta2 on a table and finer grids, then polished by the same damped least
+       squares;
+    7. if every pose found interferes, the nearest pose free of interference: seeds from a
+       table of the box and from the last free pose on the way from ``initial`` (else home),
+       then a damped least squares whose steps are kept only where the finger stays free.
 
     The pose and its fingertip are finally checked on
-    :func:`kinematics.spherical_finger.finger_geometry` (the engine), which gives the status and
-    ``tip_error``. The fingertip model used for steps 1-4 reproduces the engine's to ~1e-13 mm
-    (tested).
+    :func:`kinematics.spherical_finger.finger_geometry` (the engine), which gives ``tip_error``.
 
     Args:
         target: ``(3,)`` float, mm: the fingertip position, in the palm frame H
             (``frame="palm"``) or in finger i's base frame B_i (``frame="finger"``).
         params: the hand.
         finger: 0, 1 or 2 (the paper's fingers 1, 2, 3).
-        initial: optional ``(4,)`` float, rad: where several poses reach the target (both
-            elbows within wider limits, or several planes), the one nearest to ``initial`` in
-            joint space is returned (pass the previous solution while dragging). theta1 is
-            ignored.
+        initial: optional ``(4,)`` float, rad: its theta1 is kept (clipped to the stops);
+            where several poses reach the target (both elbows, or several planes), the one
+            nearest to ``initial`` in joint space is returned (pass the previous solution while
+            dragging).
         frame: "palm" or "finger".
+        posture: optional ``(3, 4)`` float, rad: the hand's posture; the other fingers stand
+            there and the solution must not interfere with them (row ``finger`` is ignored).
+            Without it the finger is checked alone (with itself and the palm).
+        avoid_interference: False skips steps 4 and 7 (the kinematic solution only).
 
     Returns:
-        :class:`FingertipIKResult`. A target no pose within the limits reaches gets status
-        ``unreachable``, its distance in ``tip_error`` and the nearest reachable pose in ``q``.
+        :class:`FingertipIKResult`. ``ok``: the target is reached free of interference.
+        ``unreachable``: no pose within the limits reaches it; ``q`` is the nearest pose (free
+        of interference where one was found), ``tip_error`` its distance. ``interference``:
+        poses within the limits reach it, but each interferes; ``q`` is the nearest pose free of
+        interference found (``reason`` gives its distance and the pair that blocks), or, when
+        none is found, the interfering solution (``reason`` names the pair).
 
     Raises:
         ValueError: ``target`` not of shape (3,) or not finite; ``initial`` not of shape (4,) or
-            not finite; ``finger`` not 0, 1, 2; ``frame`` unknown.
+            not finite; ``posture`` not of shape (3, 4) or not finite; ``finger`` not 0, 1, 2;
+            ``frame`` unknown.
         TypeError: ``params`` not a :class:`HandParams`; ``finger`` not an int.
     """
     params = HandParams() if params is None else _check_params(params)
@@ -1028,7 +1059,9 @@ def solve_fingertip_ik(
         )
     consts = _constants(params)
     design = params.finger
-    reference = home_configuration(design)[1:]
+    home = home_configuration(design)
+    reference = home[1:]
+    theta1 = float(home[0])
     if initial is not None:
         start = as_float_array("initial", initial, (4,))
         if start.shape != (4,):
@@ -1037,40 +1070,85 @@ def solve_fingertip_ik(
                 f"got shape {start.shape}"
             )
         reference = start[1:]
+        theta1 = float(np.clip(start[0], *consts.limits[0]))
+    if posture is not None:
+        hand_q = as_float_array("posture", posture, (FINGER_COUNT, 4))
+        if hand_q.shape != (FINGER_COUNT, 4):
+            raise ValueError(
+                f"posture must have shape (3, 4) (one hand posture); got shape {hand_q.shape}"
+            )
+        posture = hand_q
     k = derive_constants(design)
     rotation, origin = consts.rotations[finger], consts.origins[finger]
     p_b = rotation.T @ (point - origin) if frame == "palm" else point.copy()
+    # theta1 turns the finger about the O1 axis (+y through P1): solve at theta1 home
+    turn = _rot_y(theta1 - float(home[0]))
+    p_h = k.p1 + turn.T @ (p_b - k.p1)
     lo, hi = consts.limits[1:, 0], consts.limits[1:, 1]
+    checker = _InterferenceCheck(params, finger, theta1, posture) if avoid_interference else None
 
     total = 0
     runs = []
-    for seed in _exact_solutions(p_b, params, consts):
-        run = _lm(seed, p_b, lo, hi, design, k, _LM_POLISH_ITERATIONS)
+    for seed in _exact_solutions(p_h, params, consts):
+        run = _lm(seed, p_h, lo, hi, design, k, _LM_POLISH_ITERATIONS)
         total += run.iterations
         runs.append(run)
-    reached = [run for run in runs if run.error <= IK_TIP_TOLERANCE_MM]
-    if reached:
-        best = min(reached, key=lambda run: float(np.sum((run.x - reference) ** 2)))
-        exact = True
-    elif runs:
-        best = min(runs, key=lambda run: run.error)
-        exact = True
-    else:
-        best = _lm(
-            _nearest_pose(p_b, params, consts), p_b, lo, hi, design, k, _LM_POLISH_ITERATIONS
-        )
-        total += best.iterations
+    if not runs:
+        run = _lm(_nearest_pose(p_h, params, consts), p_h, lo, hi, design, k, _LM_POLISH_ITERATIONS)
+        total += run.iterations
+        runs = [run]
         exact = False
+    else:
+        exact = True
+    reached = [run for run in runs if run.error <= IK_TIP_TOLERANCE_MM]
+    candidates = reached if reached else [min(runs, key=lambda run: run.error)]
+    blocking = ""
+    free_found = True
+    if checker is not None:
+        verdict = checker(np.array([run.x for run in candidates]))
+        free = [run for run, hit in zip(candidates, verdict.hits, strict=True) if not hit]
+        if free:
+            candidates = free
+        else:
+            blocking = verdict.reasons[0]
+            start_x = reference if initial is not None else home[1:]
+            found = _nearest_free_pose(
+                p_h, np.clip(start_x, lo, hi), [run.x for run in candidates], params, consts,
+                checker,
+            )  # fmt: skip
+            if found is None:
+                free_found = False
+            else:
+                total += found.iterations
+                candidates = [found]
+    best = min(candidates, key=lambda run: float(np.sum((run.x - reference) ** 2)))
 
-    q = np.concatenate([[consts.limits[0, 0]], best.x])
+    q = np.concatenate([[theta1], best.x])
     geometry = finger_geometry(q, design)
     tip_b = np.array(geometry.fingertip)
     error = float(np.linalg.norm(tip_b - p_b))
+    limits_text = (
+        f"theta1 at {theta1 / _DEG:.4g} deg, theta2 in {_deg_pair(consts.limits[1])}, theta6 "
+        f"in {_deg_pair(consts.limits[2])}, theta7 in {_deg_pair(consts.limits[3])}"
+    )
     if str(geometry.status) != Status.OK.value:
         status, reason = str(geometry.status), str(geometry.reason)
+    elif blocking and reached:
+        status = Status.INTERFERENCE.value
+        if free_found:
+            reason = (
+                f"finger {finger + 1} reaches the target only with interference ({blocking}); "
+                f"q is the nearest pose free of interference found, {error:.4g} mm from the "
+                "target"
+            )
+        else:
+            reason = (
+                f"finger {finger + 1} reaches the target only with interference ({blocking}) "
+                "and no pose free of interference was found near it; q is that pose"
+            )
     elif error <= IK_TIP_TOLERANCE_MM:
         status, reason = Status.OK.value, ""
-    elif exact:
+    elif exact and not blocking:
         status = Status.NOT_CONVERGED.value
         reason = (
             f"the target lies in the finger's reach, but the damped least squares stopped "
@@ -1085,16 +1163,167 @@ def solve_fingertip_ik(
             if value <= low or value >= high
         ]
         bound = (" (" + ", ".join(active) + " on a limit)") if active else ""
-        status = Status.UNREACHABLE.value
-        reason = (
-            f"finger {finger + 1} cannot reach the target within its joint limits (theta1 at "
-            f"home, theta2 in {_deg_pair(consts.limits[1])}, theta6 in "
-            f"{_deg_pair(consts.limits[2])}, theta7 in {_deg_pair(consts.limits[3])}): the "
-            f"nearest fingertip position is {error:.4g} mm away{bound}; q is that nearest pose"
-        )
+        if not blocking:
+            status = Status.UNREACHABLE.value
+            reason = (
+                f"finger {finger + 1} cannot reach the target within its joint limits "
+                f"({limits_text}): the nearest fingertip position is {error:.4g} mm away{bound}; "
+                "q is that nearest pose"
+            )
+        elif free_found:
+            status = Status.UNREACHABLE.value
+            reason = (
+                f"finger {finger + 1} cannot reach the target within its joint limits "
+                f"({limits_text}), and its nearest pose interferes ({blocking}): q is the "
+                f"nearest pose free of interference found, {error:.4g} mm from the target{bound}"
+            )
+        else:
+            status = Status.INTERFERENCE.value
+            reason = (
+                f"finger {finger + 1} cannot reach the target within its joint limits, and its "
+                f"nearest pose interferes ({blocking}); no pose free of interference was found "
+                "near it; q is that pose"
+            )
     tip = rotation @ tip_b + origin if frame == "palm" else tip_b
     return FingertipIKResult(
         finger=finger, frame=frame, target=_read_only(point), q=_read_only(q),
         tip=_read_only(tip), ok=status == Status.OK.value, status=status, reason=reason,
         tip_error=error, iterations=total,
     )  # fmt: skip
+
+
+def _rot_y(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+@dataclass(frozen=True)
+class _Verdict:
+    hits: np.ndarray  # (M,) bool: the pose interferes
+    reasons: tuple[str, ...]  # (M,) the worst pair in words ("" where free)
+
+
+class _InterferenceCheck:
+    """Interference of the solved finger at (theta1, x) for a batch of x = (theta2, theta6,
+    theta7) ``(M, 3)``: with itself and the palm, and with the other fingers of ``posture``."""
+
+    def __init__(self, params: HandParams, finger: int, theta1: float, posture) -> None:
+        self.params, self.finger, self.theta1, self.posture = params, finger, theta1, posture
+        self.calls = 0
+
+    def __call__(self, x: np.ndarray) -> _Verdict:
+        from kinematics.interference import finger_interference, hand_interference
+
+        self.calls += 1
+        q = np.column_stack([np.full(len(x), self.theta1), x])
+        if self.posture is None:
+            result = finger_interference(q, self.params, finger=self.finger)
+            hits = np.asarray(result.finger_status) == Status.INTERFERENCE.value
+        else:
+            hand_q = np.repeat(self.posture[None], len(x), axis=0)
+            hand_q[:, self.finger] = q
+            result = hand_interference(hand_q, self.params)
+            hits = np.asarray(result.finger_status)[:, self.finger] == Status.INTERFERENCE.value
+        reasons = []
+        for m, hit in enumerate(hits):
+            if not hit:
+                reasons.append("")
+                continue
+            mine = [
+                pair for pair in result.pairs_at(m) if self.finger in (pair.finger_a, pair.finger_b)
+            ]
+            reasons.append(mine[0].description if mine else str(result.reason[m]))
+        return _Verdict(hits=np.asarray(hits, dtype=bool), reasons=tuple(reasons))
+
+
+#: The nearest free pose: table poses nearest the target tried as seeds, points on the way from
+#: the start to each interfering solution, and damped least-squares iterations with trial steps
+#: (damping factors x step fractions) kept only where the finger is free.
+_FREE_TABLE_NODES = 11
+_FREE_TABLE_SEEDS = 12
+_FREE_PATH_POINTS = 16
+_FREE_ITERATIONS = 12
+_FREE_DAMPING = (1e-6, 1e-2, 1.0)
+_FREE_FRACTIONS = (1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125)
+
+
+@lru_cache(maxsize=32)
+def _free_table(params: HandParams) -> tuple[np.ndarray, np.ndarray]:
+    """A grid of the (theta2, theta6, theta7) box ``(G, 3)`` and its fingertips at theta1
+    home ``(G, 3)`` in B (the seeds of the nearest free pose)."""
+    limits = _constants(params).limits
+    axes = [np.linspace(lo, hi, _FREE_TABLE_NODES) for lo, hi in limits[1:]]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    tips = _tip(grid, params.finger, derive_constants(params.finger))
+    return _read_only(grid), _read_only(tips)
+
+
+def _nearest_free_pose(
+    p_h: np.ndarray,
+    start: np.ndarray,
+    solutions: list[np.ndarray],
+    params: HandParams,
+    consts: _HandConstants,
+    checker: _InterferenceCheck,
+) -> _Run | None:
+    """The pose free of interference (within the limits) whose fingertip is nearest ``p_h``.
+
+    A local search, not a proof: None if no free pose is found among the seeds.
+    """
+    design = params.finger
+    k = derive_constants(design)
+    lo, hi = consts.limits[1:, 0], consts.limits[1:, 1]
+    grid, tips = _free_table(params)
+    order = np.argsort(np.linalg.norm(tips - p_h, axis=-1))[:_FREE_TABLE_SEEDS]
+    fractions = np.linspace(0.0, 1.0, _FREE_PATH_POINTS + 1)
+    paths = [start + fractions[:, None] * (x - start) for x in solutions]
+    seeds = np.concatenate([grid[order], *paths], axis=0)
+    verdict = checker(seeds)
+    hits = verdict.hits
+    # refine each path between its last free point before the first interfering one and that
+    # point: the boundary of the free set on the way to the solution
+    table = len(order)
+    finer = []
+    for n, path in enumerate(paths):
+        path_hits = hits[table + n * len(fractions) : table + (n + 1) * len(fractions)]
+        if path_hits[0] or not np.any(path_hits):
+            continue
+        first = int(np.argmax(path_hits))
+        finer.append(path[first - 1] + fractions[:, None] * (path[first] - path[first - 1]))
+    if finer:
+        more = np.concatenate(finer, axis=0)
+        seeds = np.concatenate([seeds, more], axis=0)
+        hits = np.concatenate([hits, checker(more).hits])
+    free = seeds[~hits]
+    if free.size == 0:
+        return None
+    errors = np.linalg.norm(_tip(free, design, k) - p_h, axis=-1)
+    x = free[int(np.argmin(errors))]
+    cost = float(np.min(errors)) ** 2
+    iterations = 0
+    for _ in range(_FREE_ITERATIONS):
+        if math.sqrt(cost) <= 0.1 * IK_TIP_TOLERANCE_MM:
+            break
+        tip, jac = _tip_and_jacobian(x, design, k)
+        residual = tip - p_h
+        grad = jac.T @ residual
+        normal = jac.T @ jac
+        scale = np.diag(np.diag(normal)) + 1e-12 * np.eye(3)
+        trials = []
+        for lam in _FREE_DAMPING:
+            step = -np.linalg.solve(normal + lam * scale, grad)
+            trials += [np.clip(x + f * step, lo, hi) for f in _FREE_FRACTIONS]
+        trials = np.array(trials)
+        t_cost = np.sum((_tip(trials, design, k) - p_h) ** 2, axis=-1)
+        better = t_cost < cost * (1.0 - 1e-12)
+        if not np.any(better):
+            break
+        candidates = trials[better]
+        c_cost = t_cost[better]
+        ok = ~checker(candidates).hits
+        iterations += 1
+        if not np.any(ok):
+            break
+        index = int(np.argmin(np.where(ok, c_cost, np.inf)))
+        x, cost = candidates[index], float(c_cost[index])
+    return _Run(x, math.sqrt(cost), iterations, True)

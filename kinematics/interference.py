@@ -44,7 +44,7 @@ import numpy as np
 
 from kinematics._validation import as_float_array
 from kinematics.hand import FINGER_COUNT, HandParams, HandPose, hand_pose
-from kinematics.link_shapes import LINK_CAPSULES, TRANSMISSION_LINKS, _segment_distance
+from kinematics.link_shapes import LINK_CAPSULES, TRANSMISSION_LINKS
 from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, SphericalFingerParams
 from kinematics.status import Status
 
@@ -223,6 +223,7 @@ class _Plan:
     palm_pivot: np.ndarray  # (K,) bool: the capsule starts at a pivot on the O1 axis
     incidence: np.ndarray  # (P, F, L) bool: the links each pair involves
     pair_fingers: np.ndarray  # (P, 2) int: the fingers of each pair (-1 for the palm)
+    link_rows: np.ndarray  # (F L, D) int: the pairs of each link, padded with P (a +inf column)
 
 
 def _capsule_indices(fingers: tuple[int, ...]) -> dict[tuple[int, str], list[int]]:
@@ -277,8 +278,15 @@ def _plan(fingers: tuple[int, ...], with_palm: bool) -> _Plan:
         if not pair.with_palm:
             incidence[p, slot[pair.finger_b], LINK_NAMES.index(pair.link_b)] = True
             pair_fingers[p, 1] = slot[pair.finger_b]
+    columns = incidence.reshape(len(pairs), -1).T
+    degree = max(1, int(columns.sum(axis=1).max()))
+    link_rows = np.full((columns.shape[0], degree), len(pairs), dtype=int)
+    for column, row in enumerate(columns):
+        hits = np.flatnonzero(row)
+        link_rows[column, : hits.size] = hits
     return _Plan(
         pairs=pairs,
+        link_rows=link_rows,
         cap_a=np.array(cap_a, dtype=int),
         cap_b=np.array(cap_b, dtype=int),
         link_starts=np.array(starts, dtype=int),
@@ -303,10 +311,31 @@ def _segment_palm_distance(
 ) -> np.ndarray:
     """Smallest signed distance (mm) of the segments [a, b] ``(..., 3)`` to the palm disc.
 
-    The signed distance to a convex body is a convex function, hence convex along a segment: a
-    golden-section search over the segment's parameter finds its minimum (bracket 0.618^48 of
-    the segment; the endpoints are included).
+    Where both ends lie within ``radius - thickness / 2`` of the palm's axis (so does the whole
+    segment: the distance to an axis is convex), the signed distance of every point of the
+    segment is that to the slab, ``|z + t/2| - t/2``, whose minimum along the segment is exact:
+    ``-t/2`` where it crosses the mid-plane, else the smaller end value. Elsewhere (near the
+    rim) the signed distance to the disc is convex along the segment (that of a convex body is
+    a convex function) and a golden-section search over the segment finds its minimum (the
+    bracket shrinks to 0.618^48 of the segment; both ends are included).
     """
+    half = 0.5 * thickness
+    za = a[..., 2] + half
+    zb = b[..., 2] + half
+    slab = np.where(za * zb <= 0.0, -half, np.minimum(np.abs(za), np.abs(zb)) - half)
+    rho = np.maximum(np.hypot(a[..., 0], a[..., 1]), np.hypot(b[..., 0], b[..., 1]))
+    rim = rho > radius - half
+    if not np.any(rim):
+        return slab
+    out = slab.copy()
+    out[rim] = _golden_palm_distance(a[rim], b[rim], radius, thickness)
+    return out
+
+
+def _golden_palm_distance(
+    a: np.ndarray, b: np.ndarray, radius: float, thickness: float
+) -> np.ndarray:
+    """Golden-section minimum of the signed palm distance along segments ``(n, 3)``."""
     d = b - a
 
     def f(s: np.ndarray) -> np.ndarray:
@@ -335,6 +364,38 @@ def _segment_palm_distance(
     return np.minimum(np.minimum(fc, fe), ends)
 
 
+def _pair_distance(start: np.ndarray, end: np.ndarray, i: np.ndarray, j: np.ndarray):
+    """Distance (mm) between capsule segments i and j ``(M,)`` of capsules ``(N, n, 3)``.
+
+    :func:`kinematics.link_shapes.segment_distance`'s minimiser (Ericson's clamped sequence)
+    on component arrays, with the squared distance expanded in the dot products, for speed over
+    many pairs (tested equal to it to 1e-6 mm: the expansion loses ~1e-6 mm near contact to
+    cancellation, far below :data:`INTERFERENCE_TOLERANCE_MM`).
+    """
+    p = [np.ascontiguousarray(start[..., k]) for k in range(3)]  # (N, n) each
+    d = [np.ascontiguousarray(end[..., k] - start[..., k]) for k in range(3)]
+    length2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    r = [p[k][:, i] - p[k][:, j] for k in range(3)]  # (N, M) each
+    di = [d[k][:, i] for k in range(3)]
+    dj = [d[k][:, j] for k in range(3)]
+    a, e = length2[:, i], length2[:, j]
+    b = di[0] * dj[0] + di[1] * dj[1] + di[2] * dj[2]
+    c = di[0] * r[0] + di[1] * r[1] + di[2] * r[2]
+    f = dj[0] * r[0] + dj[1] * r[1] + dj[2] * r[2]
+    rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    tiny = np.finfo(float).tiny
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.clip((b * f - c * e) / denom, 0.0, 1.0)
+        s[~((denom > 1e-12 * a * e) & (a > tiny))] = 0.0
+        t = np.clip((b * s + f) / e, 0.0, 1.0)
+        t[~(e > tiny)] = 0.0
+        s = np.clip((t * b - c) / a, 0.0, 1.0)
+        s[~(a > tiny)] = 0.0
+    squared = rr + s * (s * a + 2.0 * c) + t * (t * e - 2.0 * f) - 2.0 * s * t * b
+    return np.sqrt(np.maximum(squared, 0.0))
+
+
 def _pair_clearances(
     start: np.ndarray, end: np.ndarray, radius: np.ndarray, plan: _Plan, palm
 ) -> np.ndarray:
@@ -342,8 +403,7 @@ def _pair_clearances(
     out = []
     if plan.cap_a.size:
         i, j = plan.cap_a, plan.cap_b
-        gap = _segment_distance(start[:, i], end[:, i], start[:, j], end[:, j])
-        gap = gap - (radius[i] + radius[j])
+        gap = _pair_distance(start, end, i, j) - (radius[i] + radius[j])
         out.append(np.minimum.reduceat(gap, plan.link_starts, axis=-1))
     if plan.palm_caps.size:
         k = plan.palm_caps
@@ -464,25 +524,26 @@ def _evaluate(
         hi = min(lo + _CHUNK, n)
         pair[lo:hi] = _pair_clearances(start[lo:hi], end[lo:hi], radius, plan, palm)
     assembled = np.isin(finger_status, _EVALUABLE)  # (N, F)
-    a_ok = assembled[:, plan.pair_fingers[:, 0]]
-    b_idx = np.where(plan.pair_fingers[:, 1] >= 0, plan.pair_fingers[:, 1], 0)
-    b_ok = np.where(plan.pair_fingers[:, 1] >= 0, assembled[:, b_idx], True)
-    valid = a_ok & b_ok  # (N, P)
-    pair = np.where(valid, pair, np.nan)
-    hit = valid & (pair < -INTERFERENCE_TOLERANCE_MM)
-    masked = np.where(valid, pair, np.inf)
+    if np.all(assembled):
+        valid = None
+        masked = pair
+    else:
+        a_ok = assembled[:, plan.pair_fingers[:, 0]]
+        b_idx = np.where(plan.pair_fingers[:, 1] >= 0, plan.pair_fingers[:, 1], 0)
+        b_ok = np.where(plan.pair_fingers[:, 1] >= 0, assembled[:, b_idx], True)
+        valid = a_ok & b_ok  # (N, P)
+        masked = np.where(valid, pair, np.inf)
+        pair = np.where(valid, pair, np.nan)
+    hit = masked < -INTERFERENCE_TOLERANCE_MM
     worst = np.argmin(masked, axis=-1)
-    clearance = np.take_along_axis(masked, worst[:, None], -1)[:, 0]
-    clearance = np.where(np.any(valid, axis=-1), clearance, np.nan)
+    clearance = masked[np.arange(n), worst]
+    if valid is not None:
+        clearance = np.where(np.any(valid, axis=-1), clearance, np.nan)
     f_count, l_count = plan.incidence.shape[1:]
     incidence = plan.incidence.reshape(count, -1)
     colliding = (hit.astype(float) @ incidence.astype(float)) > 0.0
-    link_clear = np.full((n, f_count * l_count), np.inf)
-    for column in range(f_count * l_count):
-        rows = np.flatnonzero(incidence[:, column])
-        if rows.size:
-            link_clear[:, column] = np.min(masked[:, rows], axis=-1)
-    link_clear = link_clear.reshape(n, f_count, l_count)
+    padded = np.concatenate([masked, np.full((n, 1), np.inf)], axis=-1)
+    link_clear = np.min(padded[:, plan.link_rows], axis=-1).reshape(n, f_count, l_count)
     link_clear = np.where(assembled[:, :, None], link_clear, np.nan)
     colliding = colliding.reshape(n, f_count, l_count)
     f_status = np.where(

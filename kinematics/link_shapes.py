@@ -14,16 +14,23 @@ the radii are chosen from the lengths and the layout of the mechanism at home (m
 section "Link shapes"):
 
 * phalanges (intermediate O6O7, l2 = 41; distal O7-tip, l3 = 38): radius 4.5 mm, a 9 mm thick
-  phalanx, about a quarter of its length, the proportion of a robotic finger of this size;
-  thicker would bring the phalanx within 1 mm of the RSSR rod, which passes 11.1 mm from the
-  intermediate phalanx's axis at home (rod radius 1.3);
-* cranks (O2O3, O5O4, the alpha-links carrying S1, S2): 4.0 mm; they stand 2 rho = 30.9 mm
-  apart, either side of the finger plane, so they clear the 4.5 mm phalanges by 6.9 mm at home;
+  phalanx, about a quarter of its length, the proportion of a robotic finger of this size; the
+  transmission's arms, c1 = c2 = 16 mm from the phalanx's axis (P4 on the rocker, P8 on the
+  distal phalanx), stay outside it: the RSSR rod and the five-bar coupler pass 10.2 mm clear of
+  the intermediate phalanx at home;
+* cranks (O2O3, O5O4, the alpha-links carrying S1, S2): 4.0 mm, a little lighter than the
+  phalanges; they stand 2 rho = 30.9 mm apart, either side of the finger plane, 6.9 mm clear of
+  the phalanx at home;
 * structure (palm bracket P11P1, proximal O2O5, coupler O3O4): 3.0 mm, lighter bars that carry
   no contact force;
 * transmission (lever, five-bar coupler, rocker, RSSR rod, the distal lever arm O7P8, actuator
-  rod): 1.3 mm rods; actuator cylinder: 2.4 mm;
+  rod): 1.3 mm rods, the thinnest that still read as bodies in the drawing; the five-bar
+  coupler's end P3 stands 2.02 mm above the palm face at home, 0.72 mm clear of it; actuator
+  cylinder: 2.4 mm;
 * joint hubs (the crosses at P1 and P6, the proximal link's hub at P1): spheres of 3.5 mm.
+
+These are today's drawing sizes of the app, kept (the distal phalanx's tip sphere of 3.5 mm
+was dropped: it lay inside the phalanx's own 4.5 mm end cap).
 
 Units: mm. Batch dimensions first.
 """
