@@ -1242,9 +1242,13 @@ class _InterferenceCheck:
 _FREE_TABLE_NODES = 11
 _FREE_TABLE_SEEDS = 12
 _FREE_PATH_POINTS = 16
-_FREE_ITERATIONS = 12
+_FREE_ITERATIONS = 40
+_FREE_STARTS = 3
 _FREE_DAMPING = (1e-6, 1e-2, 1.0)
-_FREE_FRACTIONS = (1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125)
+_FREE_FRACTIONS = (1.0, 0.5, 0.25, 0.0625)
+#: the pattern's first step and the step (rad) below which a start stops
+_FREE_PATTERN_STEP = 0.05
+_FREE_PATTERN_MIN = 1e-5
 
 
 @lru_cache(maxsize=32)
@@ -1268,7 +1272,12 @@ def _nearest_free_pose(
 ) -> _Run | None:
     """The pose free of interference (within the limits) whose fingertip is nearest ``p_h``.
 
-    A local search, not a proof: None if no free pose is found among the seeds.
+    Seeds: the table poses whose fingertips are nearest, and the points on the way from
+    ``start`` to each (interfering) solution, refined where the way first interferes. From the
+    best few free seeds, a descent on the fingertip distance whose trial steps (damped
+    Gauss-Newton steps and a pattern of single-joint and steepest-descent steps, halved when
+    none helps) are kept only where the finger stays free; it slides along the boundary of the
+    free set. A local search, not a proof: None if no seed is free.
     """
     design = params.finger
     k = derive_constants(design)
@@ -1298,32 +1307,55 @@ def _nearest_free_pose(
     if free.size == 0:
         return None
     errors = np.linalg.norm(_tip(free, design, k) - p_h, axis=-1)
-    x = free[int(np.argmin(errors))]
-    cost = float(np.min(errors)) ** 2
+    # a few of the best free seeds, far enough apart to be different starts
+    chosen: list[np.ndarray] = []
+    for index in np.argsort(errors):
+        if all(np.max(np.abs(free[index] - c)) > 0.05 for c in chosen):
+            chosen.append(free[index])
+        if len(chosen) == _FREE_STARTS:
+            break
+    xs = np.array(chosen)
+    costs = np.sum((_tip(xs, design, k) - p_h) ** 2, axis=-1)
+    steps = np.full(len(xs), _FREE_PATTERN_STEP)
     iterations = 0
     for _ in range(_FREE_ITERATIONS):
-        if math.sqrt(cost) <= 0.1 * IK_TIP_TOLERANCE_MM:
+        active = (steps >= _FREE_PATTERN_MIN) & (costs > (0.1 * IK_TIP_TOLERANCE_MM) ** 2)
+        if not np.any(active):
             break
-        tip, jac = _tip_and_jacobian(x, design, k)
-        residual = tip - p_h
-        grad = jac.T @ residual
-        normal = jac.T @ jac
-        scale = np.diag(np.diag(normal)) + 1e-12 * np.eye(3)
-        trials = []
-        for lam in _FREE_DAMPING:
-            step = -np.linalg.solve(normal + lam * scale, grad)
-            trials += [np.clip(x + f * step, lo, hi) for f in _FREE_FRACTIONS]
-        trials = np.array(trials)
-        t_cost = np.sum((_tip(trials, design, k) - p_h) ** 2, axis=-1)
-        better = t_cost < cost * (1.0 - 1e-12)
-        if not np.any(better):
-            break
-        candidates = trials[better]
-        c_cost = t_cost[better]
-        ok = ~checker(candidates).hits
         iterations += 1
-        if not np.any(ok):
-            break
-        index = int(np.argmin(np.where(ok, c_cost, np.inf)))
-        x, cost = candidates[index], float(c_cost[index])
+        trials, owner = [], []
+        for n in np.flatnonzero(active):
+            x = xs[n]
+            tip, jac = _tip_and_jacobian(x, design, k)
+            grad = jac.T @ (tip - p_h)
+            normal = jac.T @ jac
+            scale = np.diag(np.diag(normal)) + 1e-12 * np.eye(3)
+            moves = [
+                f * -np.linalg.solve(normal + lam * scale, grad)
+                for lam in _FREE_DAMPING
+                for f in _FREE_FRACTIONS
+            ]
+            # a pattern: each joint alone, and the steepest descent, by the current step
+            moves += [sign * steps[n] * axis for axis in np.eye(3) for sign in (1.0, -1.0)]
+            norm = float(np.linalg.norm(grad))
+            if norm > 0.0:
+                moves.append(-steps[n] * grad / norm)
+            trials += [np.clip(x + m, lo, hi) for m in moves]
+            owner += [n] * len(moves)
+        trials = np.array(trials)
+        owner = np.array(owner)
+        t_cost = np.sum((_tip(trials, design, k) - p_h) ** 2, axis=-1)
+        better = t_cost < costs[owner] * (1.0 - 1e-12)
+        ok = np.zeros(len(trials), dtype=bool)
+        if np.any(better):
+            ok[better] = ~checker(trials[better]).hits
+        for n in np.flatnonzero(active):
+            mine = ok & (owner == n)
+            if np.any(mine):
+                index = int(np.argmin(np.where(mine, t_cost, np.inf)))
+                xs[n], costs[n] = trials[index], t_cost[index]
+            else:
+                steps[n] *= 0.5
+    best = int(np.argmin(costs))
+    x, cost = xs[best], float(costs[best])
     return _Run(x, math.sqrt(cost), iterations, True)

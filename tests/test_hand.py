@@ -26,6 +26,7 @@ from kinematics.hand import (  # noqa: E402
     hand_pose,
     solve_fingertip_ik,
 )
+from kinematics.interference import finger_interference, hand_interference  # noqa: E402
 from kinematics.spherical_finger import (  # noqa: E402
     LINK_NAMES,
     POINT_NAMES,
@@ -116,12 +117,19 @@ poses = st.tuples(
 )
 
 
+def free(finger: int, x: np.ndarray, params: HandParams = PARAMS) -> bool:
+    """The finger alone at (theta1 home, *x) is free of interference (with itself, the palm)."""
+    q = np.array([home_configuration(params.finger)[0], *x])
+    return bool(finger_interference(q, params, finger=finger).ok)
+
+
 @SETTINGS
 @given(poses)
 def test_round_trip_in_the_palm_frame(case: tuple[int, float, float, float]) -> None:
+    """The kinematic solution (interference not checked) of any pose within the limits."""
     finger, *x = case
     target = fingertip(finger, np.array(x))
-    result = solve_fingertip_ik(target, PARAMS, finger=finger)
+    result = solve_fingertip_ik(target, PARAMS, finger=finger, avoid_interference=False)
     assert result.ok, result.reason
     assert result.status == Status.OK.value and result.reason == ""
     assert result.tip_error <= ROUND_TRIP_MM
@@ -138,9 +146,30 @@ def test_round_trip_in_the_finger_frame(case: tuple[int, float, float, float]) -
     finger, *x = case
     q = np.array([HOME[0], *x])
     target = finger_geometry(q, PARAMS.finger).fingertip
-    result = solve_fingertip_ik(target, PARAMS, finger=finger, frame="finger")
+    result = solve_fingertip_ik(
+        target, PARAMS, finger=finger, frame="finger", avoid_interference=False
+    )
     assert result.ok, result.reason
     assert np.linalg.norm(finger_geometry(result.q, PARAMS.finger).fingertip - target) <= 1e-6
+
+
+@SETTINGS
+@given(poses)
+def test_round_trip_of_free_poses_with_the_interference_check(
+    case: tuple[int, float, float, float],
+) -> None:
+    """A pose free of interference is found again with the check on; its solution is free."""
+    finger, *x = case
+    x = np.array(x)
+    target = fingertip(finger, x)
+    result = solve_fingertip_ik(target, PARAMS, finger=finger)
+    assert within_limits(result.q) and np.all(np.isfinite(result.q))
+    assert bool(finger_interference(result.q, PARAMS, finger=finger).ok) or not result.ok
+    if free(finger, x):
+        assert result.ok, result.reason
+        assert result.tip_error <= ROUND_TRIP_MM
+    else:  # an interfering pose: a free solution (other elbow) or the interference status
+        assert result.ok or result.status == Status.INTERFERENCE.value, result.reason
 
 
 def test_round_trip_at_the_presets_and_the_straight_finger() -> None:
@@ -194,6 +223,19 @@ def workspace_samples() -> dict[int, np.ndarray]:
     return {finger: tips[:, finger] for finger in range(3)}
 
 
+@pytest.fixture(scope="module")
+def free_samples(workspace_samples: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+    """The fingertips of ``workspace_samples`` whose pose is free of interference."""
+    axes = [np.linspace(lo, hi, 24) for lo, hi in LIMITS[1:]]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    q = np.column_stack([np.full(len(grid), HOME[0]), grid])
+    out = {}
+    for finger in range(3):
+        ok = np.asarray(finger_interference(q, PARAMS, finger=finger).ok)
+        out[finger] = workspace_samples[finger][ok]
+    return out
+
+
 UNREACHABLE = [
     (0, [0.0, 0.0, 500.0]),  # far above the palm
     (0, [0.0, 0.0, -50.0]),  # below the palm face
@@ -209,7 +251,8 @@ UNREACHABLE = [
 def test_unreachable_targets_return_the_nearest_assembled_pose(
     finger: int, target: list[float], workspace_samples: dict[int, np.ndarray]
 ) -> None:
-    result = solve_fingertip_ik(target, PARAMS, finger=finger)
+    """Without the interference check: the nearest pose of the whole box."""
+    result = solve_fingertip_ik(target, PARAMS, finger=finger, avoid_interference=False)
     assert not result.ok
     assert result.status == Status.UNREACHABLE.value
     assert "cannot reach" in result.reason and "nearest" in result.reason
@@ -224,6 +267,20 @@ def test_unreachable_targets_return_the_nearest_assembled_pose(
     assert nearest_sample - result.tip_error < 2.0  # and the sampling is not far off
 
 
+@pytest.mark.parametrize(("finger", "target"), UNREACHABLE)
+def test_unreachable_targets_return_a_nearest_free_pose(
+    finger: int, target: list[float], free_samples: dict[int, np.ndarray]
+) -> None:
+    """With the check: the nearest pose free of interference found, no farther than the
+    nearest free sample of the box (the search is local: checked against 13 824 samples)."""
+    result = solve_fingertip_ik(target, PARAMS, finger=finger)
+    assert result.status == Status.UNREACHABLE.value, result.reason
+    assert np.all(np.isfinite(result.q)) and within_limits(result.q)
+    assert bool(finger_interference(result.q, PARAMS, finger=finger).ok)
+    nearest_free = np.min(np.linalg.norm(free_samples[finger] - target, axis=-1))
+    assert result.tip_error <= nearest_free + 1e-9
+
+
 def test_random_targets_are_solved_or_get_the_nearest_pose(
     workspace_samples: dict[int, np.ndarray],
 ) -> None:
@@ -235,7 +292,7 @@ def test_random_targets_are_solved_or_get_the_nearest_pose(
         reachable = fingertip(finger, rng.uniform(LIMITS[1:, 0], LIMITS[1:, 1]))
         direction = rng.normal(size=3)
         target = reachable + rng.uniform(0.0, 15.0) * direction / np.linalg.norm(direction)
-        result = solve_fingertip_ik(target, finger=finger)
+        result = solve_fingertip_ik(target, finger=finger, avoid_interference=False)
         statuses.add(result.status)
         assert result.status in (Status.OK.value, Status.UNREACHABLE.value), result.reason
         assert within_limits(result.q) and bool(finger_geometry(result.q, PARAMS.finger).ok)
@@ -399,7 +456,7 @@ def test_default_placement() -> None:
     assert np.allclose(np.array(PARAMS.yaws) / DEG, [0.0, -150.0, 150.0])
     assert np.allclose(
         LIMITS / DEG,
-        [[45.9677, 45.9677], [-170.0, -10.0], [135.9677, 225.9677], [90.0, 180.0]],
+        [[45.9677, 105.9677], [-160.0, -40.0], [135.9677, 225.9677], [90.0, 180.0]],
         atol=1e-4,
     )
     frames = base_frames()
@@ -518,3 +575,154 @@ def test_hand_pose_input_errors() -> None:
         hand_pose(np.full((3, 4), np.nan))
     with pytest.raises(TypeError, match="HandParams"):
         hand_pose(np.tile(HOME, (3, 1)), params=PARAMS.finger)
+
+
+# --------------------------------------------------------------------------------------------
+# Joint stops and interference (issue 10)
+# --------------------------------------------------------------------------------------------
+
+
+def other_elbow(q: np.ndarray, params: HandParams) -> np.ndarray:
+    """The same fingertip with the other elbow: phi7 -> -phi7 about the line P6 -> tip."""
+    out = q.copy()
+    phi = out[3] - (math.pi - params.finger.delta7)
+    l2, l3 = params.finger.l2, params.finger.l3
+    out[2] += 2.0 * math.atan2(l3 * math.sin(phi), l2 + l3 * math.cos(phi))
+    out[3] -= 2.0 * phi
+    return out
+
+
+def test_every_joint_has_documented_stops_and_the_box_assembles() -> None:
+    assert np.allclose(np.degrees(PARAMS.theta1_flexion), [0.0, 60.0])
+    assert LIMITS[0, 0] == pytest.approx(HOME[0]) and LIMITS[0, 1] > LIMITS[0, 0]
+    assert np.all(LIMITS[:, 0] <= HOME) and np.all(HOME <= LIMITS[:, 1])
+    # the whole box assembles (validation checks a grid; here a finer random sample)
+    rng = np.random.default_rng(21)
+    q = rng.uniform(LIMITS[:, 0], LIMITS[:, 1], size=(4000, 4))
+    assert np.all(finger_geometry(q, PARAMS.finger).ok)
+    # theta1's stops are validated like the others
+    with pytest.raises(ValueError, match=r"theta1_flexion.*contain 0"):
+        HandParams(theta1_flexion=(0.1, 1.0))
+    with pytest.raises(ValueError, match="theta1_flexion"):
+        HandParams(theta1_flexion=(1.0, 0.5))
+
+
+def test_the_issue_poses_lie_outside_the_stops_and_the_straight_finger_is_free() -> None:
+    """theta1 = -100 deg and theta6 = 315 deg are beyond the stops; over theta2's range the
+    straight finger is free of interference, and just beyond it is not."""
+    assert not LIMITS[0, 0] <= -100.0 * DEG <= LIMITS[0, 1]
+    assert not LIMITS[2, 0] <= 315.0 * DEG <= LIMITS[2, 1]
+    theta2 = np.linspace(*LIMITS[1], 121)
+    q = np.tile(HOME, (len(theta2), 1))
+    q[:, 1] = theta2
+    assert np.all(finger_interference(q, PARAMS).ok)
+    for beyond in (-172.0, -25.0):  # the cranks meet the intermediate phalanx or each other
+        q = HOME.copy()
+        q[1] = beyond * DEG
+        assert finger_interference(q, PARAMS).status == Status.INTERFERENCE.value
+    # theta1 closing to its stop: the straight finger alone stays free of the palm
+    theta1 = np.linspace(*LIMITS[0], 61)
+    q = np.tile(HOME, (len(theta1), 1))
+    q[:, 0] = theta1
+    assert np.all(finger_interference(q, PARAMS).ok)
+
+
+def test_the_presets_are_free_of_interference() -> None:
+    for name in GRASP_NAMES:
+        result = hand_interference(grasp_configuration(name, PARAMS), PARAMS)
+        assert result.ok, (name, result.reason)
+
+
+def test_ik_keeps_theta1_within_its_stops() -> None:
+    q = HOME + np.array([20.0, -10.0, 30.0, 20.0]) * DEG
+    target = hand_pose(np.tile(q, (3, 1))).fingertips[0]
+    result = solve_fingertip_ik(target, PARAMS, finger=0, initial=q)
+    assert result.ok, result.reason
+    assert result.q[0] == pytest.approx(q[0]) and np.allclose(result.q, q, atol=1e-7)
+    clipped = solve_fingertip_ik(target, PARAMS, finger=0, initial=HOME - [100 * DEG, 0, 0, 0])
+    assert clipped.q[0] == LIMITS[0, 0]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.sampled_from([0, 1, 2]),
+    st.tuples(*(st.floats(-150.0, 150.0) for _ in range(2)), st.floats(-40.0, 200.0)),
+    st.floats(0.0, 60.0),
+)
+def test_ik_respects_the_stops_and_interference_for_any_target(
+    finger: int, target: tuple[float, float, float], theta1_deg: float
+) -> None:
+    initial = HOME.copy()
+    initial[0] += theta1_deg * DEG
+    result = solve_fingertip_ik(np.array(target), PARAMS, finger=finger, initial=initial)
+    assert np.all(np.isfinite(result.q)) and within_limits(result.q)
+    assert result.q[0] == pytest.approx(initial[0])
+    assert bool(finger_geometry(result.q, PARAMS.finger).ok)
+    assert result.status in (Status.OK.value, Status.UNREACHABLE.value, Status.INTERFERENCE.value)
+    free_pose = bool(finger_interference(result.q, PARAMS, finger=finger).ok)
+    if result.status != Status.INTERFERENCE.value:
+        assert free_pose, result.reason  # ok and unreachable poses are free of interference
+    if result.ok:
+        assert result.tip_error <= 1e-9
+
+
+def test_an_interfering_solution_is_rejected_for_a_free_one() -> None:
+    """Finger 2 can reach its target with either elbow; finger 3's fingertip sits on finger
+    2's O7 joint of the first elbow, so only the other elbow is free."""
+    wide = HandParams(theta7_flexion=(-45.0 * DEG, 90.0 * DEG))
+    elbow_a = HOME + np.array([0.0, -5.6, 8.2, 44.2]) * DEG
+    elbow_b = other_elbow(elbow_a, wide)
+    posture = np.tile(HOME, (3, 1))
+    posture[1] = elbow_a
+    pose = hand_pose(posture, wide)
+    target = pose.fingertips[1]
+    blocker = solve_fingertip_ik(
+        pose.points[1, POINT_NAMES.index("O7")], wide, finger=2, avoid_interference=False
+    )
+    assert blocker.ok
+    posture[2] = blocker.q
+    assert hand_interference(posture, wide).finger_status[1] == Status.INTERFERENCE.value
+    result = solve_fingertip_ik(target, wide, finger=1, initial=elbow_a, posture=posture)
+    assert result.ok, result.reason
+    assert np.allclose(result.q, elbow_b, atol=1e-7)
+    solved = posture.copy()
+    solved[1] = result.q
+    assert hand_interference(solved, wide).finger_status[1] == Status.OK.value
+    # without the other fingers, the elbow nearest `initial` is kept
+    alone = solve_fingertip_ik(target, wide, finger=1, initial=elbow_a)
+    assert alone.ok and np.allclose(alone.q, elbow_a, atol=1e-7)
+
+
+def test_a_target_reached_only_with_interference_gets_the_nearest_free_pose() -> None:
+    """All fingers at theta6 = 205 deg: fingers 2 and 3 overlap. Finger 2 asked for its own
+    fingertip there, with finger 3 standing in the way, cannot reach it free."""
+    posture = np.tile(HOME, (3, 1))
+    posture[:, 2] = 205.0 * DEG
+    target = hand_pose(posture, PARAMS).fingertips[1]
+    result = solve_fingertip_ik(target, PARAMS, finger=1, initial=posture[1], posture=posture)
+    assert result.status == Status.INTERFERENCE.value and not result.ok
+    assert "only with interference (finger 2 distal phalanx intersects finger 3" in result.reason
+    assert "nearest pose free of interference" in result.reason
+    solved = posture.copy()
+    solved[1] = result.q
+    assert hand_interference(solved, PARAMS).finger_status[1] == Status.OK.value
+    assert within_limits(result.q) and 0.0 < result.tip_error < 30.0
+    # the free pose is no farther than any free one of a grid around the solution
+    grid = np.stack(
+        np.meshgrid(*(np.linspace(-0.3, 0.3, 9) for _ in range(3)), indexing="ij"), axis=-1
+    ).reshape(-1, 3)
+    trial = np.tile(posture, (len(grid), 1, 1))
+    trial[:, 1, 1:] = np.clip(posture[1, 1:] + grid, LIMITS[1:, 0], LIMITS[1:, 1])
+    free_trials = hand_interference(trial, PARAMS).finger_status[:, 1] == Status.OK.value
+    tips = hand_pose(trial, PARAMS).fingertips[:, 1]
+    nearest = np.min(np.linalg.norm(tips[free_trials] - target, axis=-1))
+    assert result.tip_error <= nearest + 1e-9
+    # alone (no posture), the finger reaches it
+    assert solve_fingertip_ik(target, PARAMS, finger=1, initial=posture[1]).ok
+
+
+def test_ik_posture_errors() -> None:
+    with pytest.raises(ValueError, match="posture"):
+        solve_fingertip_ik([0.0, 0.0, 100.0], PARAMS, posture=np.zeros((2, 4)))
+    with pytest.raises(ValueError, match="finite"):
+        solve_fingertip_ik([0.0, 0.0, 100.0], PARAMS, posture=np.full((3, 4), np.nan))
