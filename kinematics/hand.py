@@ -1110,7 +1110,7 @@ def solve_fingertip_ik(
         if free:
             candidates = free
         else:
-            blocking = verdict.reasons[0]
+            blocking = verdict.reason(0)
             start_x = reference if initial is not None else home[1:]
             found = _nearest_free_pose(
                 p_h, np.clip(start_x, lo, hi), [run.x for run in candidates], params, consts,
@@ -1200,7 +1200,13 @@ def _rot_y(angle: float) -> np.ndarray:
 @dataclass(frozen=True)
 class _Verdict:
     hits: np.ndarray  # (M,) bool: the pose interferes
-    reasons: tuple[str, ...]  # (M,) the worst pair in words ("" where free)
+    result: object  # the InterferenceResult of the batch
+    finger: int
+
+    def reason(self, m: int) -> str:
+        """The worst pair of pose m that involves the solved finger, in words."""
+        mine = [p for p in self.result.pairs_at(m) if self.finger in (p.finger_a, p.finger_b)]
+        return mine[0].description if mine else str(self.result.reason[m])
 
 
 class _InterferenceCheck:
@@ -1209,31 +1215,20 @@ class _InterferenceCheck:
 
     def __init__(self, params: HandParams, finger: int, theta1: float, posture) -> None:
         self.params, self.finger, self.theta1, self.posture = params, finger, theta1, posture
-        self.calls = 0
 
     def __call__(self, x: np.ndarray) -> _Verdict:
         from kinematics.interference import finger_interference, hand_interference
 
-        self.calls += 1
         q = np.column_stack([np.full(len(x), self.theta1), x])
         if self.posture is None:
             result = finger_interference(q, self.params, finger=self.finger)
-            hits = np.asarray(result.finger_status) == Status.INTERFERENCE.value
+            status = np.asarray(result.finger_status)
         else:
             hand_q = np.repeat(self.posture[None], len(x), axis=0)
             hand_q[:, self.finger] = q
             result = hand_interference(hand_q, self.params)
-            hits = np.asarray(result.finger_status)[:, self.finger] == Status.INTERFERENCE.value
-        reasons = []
-        for m, hit in enumerate(hits):
-            if not hit:
-                reasons.append("")
-                continue
-            mine = [
-                pair for pair in result.pairs_at(m) if self.finger in (pair.finger_a, pair.finger_b)
-            ]
-            reasons.append(mine[0].description if mine else str(result.reason[m]))
-        return _Verdict(hits=np.asarray(hits, dtype=bool), reasons=tuple(reasons))
+            status = np.asarray(result.finger_status)[:, self.finger]
+        return _Verdict(hits=status == Status.INTERFERENCE.value, result=result, finger=self.finger)
 
 
 #: The nearest free pose: table poses nearest the target tried as seeds, points on the way from
@@ -1242,13 +1237,13 @@ class _InterferenceCheck:
 _FREE_TABLE_NODES = 11
 _FREE_TABLE_SEEDS = 12
 _FREE_PATH_POINTS = 16
-_FREE_ITERATIONS = 40
+_FREE_ITERATIONS = 20
 _FREE_STARTS = 3
 _FREE_DAMPING = (1e-6, 1e-2, 1.0)
 _FREE_FRACTIONS = (1.0, 0.5, 0.25, 0.0625)
 #: the pattern's first step and the step (rad) below which a start stops
 _FREE_PATTERN_STEP = 0.05
-_FREE_PATTERN_MIN = 1e-5
+_FREE_PATTERN_MIN = 2e-4
 
 
 @lru_cache(maxsize=32)

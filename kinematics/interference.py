@@ -314,21 +314,34 @@ def _segment_palm_distance(
     Where both ends lie within ``radius - thickness / 2`` of the palm's axis (so does the whole
     segment: the distance to an axis is convex), the signed distance of every point of the
     segment is that to the slab, ``|z + t/2| - t/2``, whose minimum along the segment is exact:
-    ``-t/2`` where it crosses the mid-plane, else the smaller end value. Elsewhere (near the
-    rim) the signed distance to the disc is convex along the segment (that of a convex body is
-    a convex function) and a golden-section search over the segment finds its minimum (the
-    bracket shrinks to 0.618^48 of the segment; both ends are included).
+    ``-t/2`` where it crosses the mid-plane, else the smaller end value. The same value is
+    exact for a segment wholly above the face (below the bottom) whose lowest (highest) end
+    lies over the disc. Elsewhere (near the rim) the signed distance to the disc is convex along
+    the segment (that of a convex body is a convex function) and a golden-section search over
+    the segment finds its minimum (the bracket shrinks to 0.618^48 of the segment; both ends are
+    included).
     """
     half = 0.5 * thickness
     za = a[..., 2] + half
     zb = b[..., 2] + half
     slab = np.where(za * zb <= 0.0, -half, np.minimum(np.abs(za), np.abs(zb)) - half)
-    rho = np.maximum(np.hypot(a[..., 0], a[..., 1]), np.hypot(b[..., 0], b[..., 1]))
-    rim = rho > radius - half
+    rho_a = np.hypot(a[..., 0], a[..., 1])
+    rho_b = np.hypot(b[..., 0], b[..., 1])
+    rim = np.maximum(rho_a, rho_b) > radius - half
     if not np.any(rim):
         return slab
-    out = slab.copy()
-    out[rim] = _golden_palm_distance(a[rim], b[rim], radius, thickness)
+    # Wholly above the face (or below the bottom): every point's distance is at least its
+    # height above it, and equals it over the disc; so where the lowest (highest) end lies over
+    # the disc, that end's height is the minimum.
+    above = (za >= half) & (zb >= half)
+    below = (za <= -half) & (zb <= -half)
+    low_end_rho = np.where(za <= zb, rho_a, rho_b)
+    high_end_rho = np.where(za >= zb, rho_a, rho_b)
+    exact = (above & (low_end_rho <= radius)) | (below & (high_end_rho <= radius))
+    hard = rim & ~exact
+    out = slab.copy()  # = the end's height above the face (below the bottom) where exact
+    if np.any(hard):
+        out[hard] = _golden_palm_distance(a[hard], b[hard], radius, thickness)
     return out
 
 

@@ -388,3 +388,24 @@ def test_input_errors() -> None:
         batch.pairs  # noqa: B018
     # a design given as a finger means that finger on the default palm
     assert finger_interference(HOME, HAND.finger).status == "ok"
+
+
+def test_segment_to_palm_distance_matches_sampling_everywhere() -> None:
+    """Random segments around the whole palm (over it, beside its rim, through it, below it)
+    against the case-by-case signed distance sampled densely along each segment."""
+    from kinematics.interference import _segment_palm_distance
+
+    rng = np.random.default_rng(30)
+    radius, thickness = HAND.palm_radius, HAND.palm_thickness
+    centres = np.column_stack([
+        rng.uniform(-120.0, 120.0, size=(400, 2)), rng.uniform(-45.0, 25.0, size=400)
+    ])  # fmt: skip
+    a = centres + rng.normal(scale=25.0, size=(400, 3))
+    b = centres + rng.normal(scale=25.0, size=(400, 3))
+    b[:20] = a[:20]  # points
+    exact = _segment_palm_distance(a, b, radius, thickness)
+    for k in range(400):
+        samples = palm_sdf(sampled(a[k], b[k], 4001), radius, thickness)
+        step = float(np.linalg.norm(b[k] - a[k])) / 4000
+        assert exact[k] <= samples.min() + 1e-7
+        assert samples.min() - exact[k] <= step + 1e-7
