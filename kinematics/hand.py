@@ -38,12 +38,18 @@ finger from a geometric rule, solved to machine precision for the current design
 * spherical: every finger plane passes through the grasp centre (``grasp_centre`` at the height
   of the finger centres): the three top-view lines meet there, 120 deg apart by default.
 
+Joint stops (:attr:`HandParams.joint_limits`, ``(4, 2)``): theta1 from home (the open stop) to
+home + 60 deg, theta2 in (-160, -40) deg, theta6 and theta7 from home (straight) to home + 90 deg;
+the reasons are in ``kinematics/README.md``.
+
 Fingertip inverse kinematics (:func:`solve_fingertip_ik`) for one finger over (theta2, theta6,
-theta7) with theta1 at home, within :attr:`HandParams.joint_limits`: seeds from the structure
+theta7) with theta1 held (``initial``'s, else home), within the stops: seeds from the structure
 (the plane through C containing the target fixes theta2, a planar 2R then gives theta6, theta7),
 then a box-constrained damped least-squares (Levenberg-Marquardt) on the fingertip with its exact
-Jacobian (complex step), and a final check of the pose and of the tip on
-:func:`kinematics.spherical_finger.finger_geometry`.
+Jacobian (complex step); solutions that interfere (:mod:`kinematics.interference`: the finger
+with itself, the palm and, given a posture, the other fingers) are rejected, the nearest pose
+free of interference is searched where none is left, and the pose and its tip are finally
+checked on :func:`kinematics.spherical_finger.finger_geometry`.
 """
 
 from __future__ import annotations
@@ -188,8 +194,9 @@ class HandParams:
             which the spherical preset turns every finger plane.
         opposition_angle: rad: direction in the palm plane that every finger plane contains in
             the cylindrical preset (0: the x axis).
-        palm_radius: mm, radius of the palm disc (drawing; every G_i must lie inside it).
-        palm_thickness: mm (drawing): the palm occupies -palm_thickness <= z <= 0.
+        palm_radius: mm, radius of the palm disc (every G_i must lie inside it); the palm is
+            a body of the interference check (:mod:`kinematics.interference`).
+        palm_thickness: mm: the palm occupies -palm_thickness <= z <= 0.
         theta1_flexion: ``(low, high)`` rad, relative to home: the stops of the proximal joint
             theta1 (the joint the actuator closes). Default (0, 60) deg: home is the open stop
             (opening further puts the five-bar coupler into the palm at 1.1 deg), and the finger
@@ -747,14 +754,15 @@ class FingertipIKResult:
     Attributes:
         finger: 0, 1 or 2.   frame: "palm" or "finger", the frame of ``target`` and ``tip``.
         target: ``(3,)`` mm, the requested fingertip position.
-        q: ``(4,)`` rad, (theta1 = home, theta2, theta6, theta7): finite, within
+        q: ``(4,)`` rad, (theta1 held, theta2, theta6, theta7): finite, within
             :attr:`HandParams.joint_limits` and assembled; for a target that cannot be reached,
-            the nearest reachable pose found.
+            the nearest reachable pose found (free of interference where one was found).
         tip: ``(3,)`` mm, the fingertip at ``q`` (from
             :func:`kinematics.spherical_finger.finger_geometry`).
-        ok: the target is reached: status ok.
-        status: ``Status`` value: ok, unreachable, not_converged (or, should the final check find
-            it, the pose's own singular / cannot_assemble status).
+        ok: the target is reached free of interference: status ok.
+        status: ``Status`` value: ok, unreachable, interference (reached only with interference),
+            not_converged (or, should the final check find it, the pose's own singular /
+            cannot_assemble status).
         reason: why not ok, in words (empty when ok).
         tip_error: mm, ``|tip - target|``.
         iterations: damped least-squares iterations used (over every seed tried).

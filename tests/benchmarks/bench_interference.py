@@ -27,13 +27,19 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from kinematics.hand import HandParams, hand_pose, solve_fingertip_ik  # noqa: E402
+from kinematics.hand import (  # noqa: E402
+    GRASP_NAMES,
+    HandParams,
+    grasp_configuration,
+    hand_pose,
+    solve_fingertip_ik,
+)
 from kinematics.interference import (  # noqa: E402
     finger_interference,
     hand_interference,
     pose_interference,
 )
-from kinematics.spherical_finger import finger_geometry  # noqa: E402
+from kinematics.spherical_finger import finger_geometry, home_configuration  # noqa: E402
 
 SEED = 20261213
 BATCH = 10_000
@@ -53,6 +59,77 @@ def best_per_pose(function, arguments: list, poses_per_call: int, repeats: int =
     return best
 
 
+def boundary(free, lo: float, hi: float) -> float:
+    """Bisection: the last value (deg) from ``lo`` (free) towards ``hi`` (not) that is free."""
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if free(mid) else (lo, mid)
+    return lo
+
+
+def findings(hand: HandParams) -> None:
+    """The issue's cases, the boundaries behind the stops, and how much of the box interferes."""
+    home = home_configuration(hand.finger)
+    deg = math.pi / 180.0
+
+    def finger_at(**joints: float) -> np.ndarray:
+        q = home.copy()
+        for k, name in enumerate(("theta1", "theta2", "theta6", "theta7")):
+            if name in joints:
+                q[k] = joints[name] * deg
+        return q
+
+    print("Findings (HandParams())")
+    for label, q in (
+        ("theta1 = -100 deg", finger_at(theta1=-100.0)),
+        ("theta6 = 315 deg", finger_at(theta6=315.0)),
+    ):
+        pairs = finger_interference(q, hand).pairs
+        print(f"  {label}: " + "; ".join(p.description for p in pairs))
+
+    def all_at(theta6: float) -> np.ndarray:
+        return np.tile(finger_at(theta6=theta6), (3, 1))
+
+    onset = boundary(lambda t: bool(hand_interference(all_at(t), hand).ok), 150.0, 200.0)
+    print(f"  all fingers at the same theta6: free up to {onset:.2f} deg")
+    for t in (195.0, 200.0, 205.0, 210.0, 213.0, 225.9):
+        print(f"    theta6 = {t:g} deg: {hand_interference(all_at(t), hand).reason}")
+    for name in GRASP_NAMES:
+        base = grasp_configuration(name, hand)
+        result = hand_interference(base, hand)
+        print(f"  preset {name}: {result.status}, clearance {float(result.clearance):.3f} mm")
+
+        def closed(d: float, base: np.ndarray = base) -> bool:
+            q = base.copy()
+            q[:, 0] += d * deg
+            return bool(hand_interference(q, hand).ok)
+
+        print(
+            f"    all fingers closing theta1 from it: free up to +{boundary(closed, 0, 60):.2f} deg"
+        )
+
+    def alone(**joints: float) -> bool:
+        return bool(finger_interference(finger_at(**joints), hand).ok)
+
+    h1 = home[0] / deg
+    print(
+        "  straight finger alone: theta1 free from home "
+        f"-{h1 - boundary(lambda d: alone(theta1=d), h1, h1 - 10.0):.3f} to "
+        f"+{boundary(lambda d: alone(theta1=d), h1, h1 + 95.0) - h1:.2f} deg; theta2 free in "
+        f"({boundary(lambda d: alone(theta2=d), -150.0, -175.0):.2f}, "
+        f"{boundary(lambda d: alone(theta2=d), -40.0, -20.0):.2f}) deg"
+    )
+    limits = hand.joint_limits
+    axes = [np.linspace(lo, hi, 9) for lo, hi in limits]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 4)
+    share = np.asarray(finger_interference(grid, hand).ok)
+    at_home = np.isclose(grid[:, 0], limits[0, 0])
+    print(
+        f"  a 9^4 grid of the stops' box: one finger interferes at {np.mean(~share):.1%} of "
+        f"the poses ({np.mean(~share[at_home]):.1%} at theta1 home)\n"
+    )
+
+
 def main() -> int:
     hand = HandParams()
     limits = hand.joint_limits
@@ -63,6 +140,7 @@ def main() -> int:
     print(f"numpy {np.__version__}, Python {sys.version.split()[0]}, seed {SEED}\n")
     hand_interference(q_hand[:2], hand)  # build the cached pair plans
     finger_interference(q_finger[:2], hand)
+    findings(hand)
 
     singles_hand = list(q_hand[:SINGLE])
     singles_finger = list(q_finger[:SINGLE])
