@@ -23,10 +23,12 @@ stated once here (tables below) and in ``kinematics/README.md``, section "Interf
 * against the palm (the disc of :class:`kinematics.hand.HandParams`: radius ``palm_radius``,
   ``-palm_thickness <= z <= 0`` in the palm frame H), every link except those mounted on the palm
   face (:data:`PALM_MOUNTED_LINKS`): the palm bracket P11P1 and the proximal link O2O5 lie on it,
-  the cranks, cross 1 and the lever pivot on the O1 axis, which lies in the face (h = l1/2), and
-  the actuator is fixed to the palm at P11; each touches the face by construction. A crank
-  cannot enter the palm without its far end, O3 or O4, which is the coupler's end: the coupler
-  (checked) reports it.
+  cross 1 sits on the O1 axis, which lies in the face (h = l1/2), and the housed links run
+  through it; each touches the face by construction. The cranks pivot on the O1 axis too (at
+  O2, O5: :data:`PALM_PIVOTS`): a round link pivoting on the face dips its radius into it by
+  construction (the palm is recessed there), so a crank is checked by its centre line beyond one
+  radius from its pivot: it interferes when that line enters the palm (theta1 = -100 deg swings
+  the finger under the palm, and only the cranks still pierce it).
 
 Units: mm, rad. Batch dimensions first; vectorised over many poses (a user sweeps).
 """
@@ -479,7 +481,8 @@ class InterferenceResult:
         return self.status == Status.INTERFERENCE.value
 
     def pairs_at(self, *index: int) -> tuple[InterferingPair, ...]:
-        """The interfering pairs of the pose at ``index`` (none for one pose), worst first."""
+        """The interfering pairs of the pose at ``index`` (no index for a single pose), worst
+        first."""
         values = np.asarray(self.pair_clearance[index])
         if values.ndim != 1:
             raise ValueError(
