@@ -45,9 +45,21 @@ from types import MappingProxyType
 import numpy as np
 
 from kinematics._validation import as_float_array
-from kinematics.hand import FINGER_COUNT, HandParams, HandPose, hand_pose
-from kinematics.link_shapes import LINK_CAPSULES, TRANSMISSION_LINKS
-from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, SphericalFingerParams
+from kinematics.hand import (
+    FINGER_COUNT,
+    HandParams,
+    HandPose,
+    _check_finger,
+    _constants,
+    hand_pose,
+)
+from kinematics.link_shapes import _A, _B, _RADIUS, LINK_CAPSULES, TRANSMISSION_LINKS
+from kinematics.spherical_finger import (
+    LINK_NAMES,
+    POINT_NAMES,
+    SphericalFingerParams,
+    finger_geometry,
+)
 from kinematics.status import Status
 
 __all__ = [
@@ -651,8 +663,6 @@ def pose_interference(pose: HandPose, hand: HandParams | None = None) -> Interfe
 
 def _capsule_arrays(points: np.ndarray):
     """Capsule ends ``(N, F n, 3)`` and radii ``(F n,)`` from points ``(N, F, 25, 3)``."""
-    from kinematics.link_shapes import _A, _B, _RADIUS
-
     n, f = points.shape[:2]
     start = points[:, :, _A, :].reshape(n, f * _A.size, 3)
     end = points[:, :, _B, :].reshape(n, f * _B.size, 3)
@@ -698,9 +708,6 @@ def finger_interference(
         ValueError: ``q`` has the wrong shape or a NaN/inf entry; ``finger`` not 0-2.
         TypeError: ``params`` of the wrong type.
     """
-    from kinematics.hand import _check_finger, _constants
-    from kinematics.spherical_finger import finger_geometry
-
     hand = _check_hand(params)
     finger = _check_finger(finger)
     q = as_float_array("q", q, (4,))

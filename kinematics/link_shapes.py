@@ -39,15 +39,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kinematics._validation import as_float_array
+from kinematics.hand import HandPose
 from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, FingerGeometry
-
-if TYPE_CHECKING:  # pragma: no cover - typing only (hand imports nothing from here)
-    from kinematics.hand import HandPose
 
 __all__ = [
     "ACTUATOR_RADIUS_MM",
@@ -201,8 +198,6 @@ def hand_capsules(pose: HandPose) -> Capsules:
     Raises:
         TypeError: ``pose`` is not a :class:`kinematics.hand.HandPose`.
     """
-    from kinematics.hand import HandPose  # local: hand does not depend on this module
-
     if not isinstance(pose, HandPose):
         raise TypeError(f"pose must be a HandPose; got {type(pose).__name__}")
     points = np.asarray(pose.points)  # (..., 3, N, 3)
