@@ -69,6 +69,7 @@ __all__ = [
     "INTERFERENCE_TOLERANCE_MM",
     "LINK_LABELS",
     "PALM_MOUNTED_LINKS",
+    "PALM_PIVOTS",
     "TRANSMISSION_LINKS",
     "CheckedPair",
     "InterferenceResult",
