@@ -70,7 +70,7 @@ from kinematics.spherical_finger import (
     finger_geometry,
     home_configuration,
 )
-from kinematics.spherical_finger_params import derive_constants
+from kinematics.spherical_finger_model import finger_model
 from kinematics.status import Status
 
 __all__ = [
@@ -117,8 +117,10 @@ _LM_STALL = 1.0e-14
 #: divides the spacing by (nodes - 1) / 2; table spacing 0.5 deg -> ~4e-6 deg after three.
 _NEAREST_ZOOM_NODES = 41
 _NEAREST_ZOOMS = 3
-#: A 2R inverse solution this far (rad) outside a limit is rounding: it is clipped onto it.
-_LIMIT_SLACK = 1.0e-12
+#: A 2R inverse solution this far (rad) outside a limit is rounding: it is clipped onto it (and
+#: then polished). acos near 1 (a straight joint) loses half the digits: a pose exactly on the
+#: straight limit comes back up to ~5e-8 rad outside it, so the slack must exceed sqrt(eps).
+_LIMIT_SLACK = 1.0e-6
 #: Complex-step size (rad): exact first derivatives in float64.
 _COMPLEX_STEP = 1.0e-30
 #: grid per joint on which the joint-limit box is checked to assemble (HandParams validation).
@@ -258,7 +260,7 @@ class HandParams:
             require_positive(f"HandParams.{name}", getattr(self, name))
             set_(self, name, float(getattr(self, name)))
 
-        radius = derive_constants(self.finger).radius
+        radius = finger_model(self.finger).radius
         for i, (x, y) in enumerate(centres):
             if not math.hypot(x, y) < self.palm_radius:
                 raise ValueError(
@@ -424,7 +426,7 @@ def _rot_z(angle: float) -> np.ndarray:
 @lru_cache(maxsize=32)
 def _constants(params: HandParams) -> _HandConstants:
     finger = params.finger
-    k = derive_constants(finger)
+    k = finger_model(finger)
     home = home_configuration(finger)
     height = float(-k.p1[2])  # C above the O1 axis: z1 sin(theta1_home) = l1/2
     rotations = np.stack([_rot_z(y) for y in params.yaws])
@@ -457,7 +459,9 @@ def _check_box_assembles(params: HandParams, limits: np.ndarray) -> None:
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     q = np.column_stack([np.full(len(grid), limits[0, 0]), grid])
     geometry = finger_geometry(q, params.finger)
-    bad = np.flatnonzero(~geometry.ok)
+    # near_singular poses assemble (their forces are merely unreliable): they may lie inside.
+    assembles = geometry.ok | (geometry.status == Status.NEAR_SINGULAR.value)
+    bad = np.flatnonzero(~assembles)
     if bad.size:
         first = q[bad[0]]
         raise ValueError(
@@ -480,7 +484,7 @@ def _plane_roots(w_b: np.ndarray, finger, consts: _HandConstants) -> list[float]
     changes of the tabulated function bracket the roots; each is refined by Newton's method
     (complex-step derivative) kept inside its bracket by bisection.
     """
-    k = derive_constants(finger)
+    k = finger_model(finger)
     table = consts.theta2_table
     g = consts.normal_table @ w_b
     roots: list[float] = []
@@ -566,7 +570,7 @@ def _solve_preset(name: str, params: HandParams, consts: _HandConstants) -> np.n
     q = np.broadcast_to(home, (FINGER_COUNT, 4)).copy()
     if name == "neutral":
         return q
-    k = derive_constants(finger)
+    k = finger_model(finger)
     for i in range(FINGER_COUNT):
         rotation = consts.rotations[i]
         if name == "cylindrical":
@@ -604,7 +608,7 @@ def _solve_preset(name: str, params: HandParams, consts: _HandConstants) -> np.n
 def _closing_direction_h(q: np.ndarray, params: HandParams, consts, i: int) -> np.ndarray:
     """The horizontal direction in finger i's plane towards which it closes, in H."""
     finger = params.finger
-    _, _, y_c, _ = _coupler(np.array(q[1]), finger, derive_constants(finger))
+    _, _, y_c, _ = _coupler(np.array(q[1]), finger, finger_model(finger))
     direction = consts.rotations[i] @ np.cross(y_c, [0.0, 0.0, 1.0])
     return direction / np.linalg.norm(direction)
 
@@ -923,7 +927,7 @@ def _nearest_pose(p_b: np.ndarray, params: HandParams, consts: _HandConstants) -
     on the table, then on successively finer grids around the best node.
     """
     finger = params.finger
-    k = derive_constants(finger)
+    k = finger_model(finger)
     limits = consts.limits
     a_lim = (float(limits[2, 0]), float(limits[2, 1]))
     shift = math.pi - finger.delta7
@@ -944,7 +948,7 @@ def _nearest_pose(p_b: np.ndarray, params: HandParams, consts: _HandConstants) -
 def _exact_solutions(p_b: np.ndarray, params: HandParams, consts: _HandConstants) -> list:
     """Every (theta2, theta6, theta7) within the limits that reaches p_b (plane root + 2R)."""
     finger = params.finger
-    k = derive_constants(finger)
+    k = finger_model(finger)
     limits = consts.limits
     a_lim = (float(limits[2, 0]), float(limits[2, 1]))
     shift = math.pi - finger.delta7
@@ -1037,7 +1041,7 @@ def solve_fingertip_ik(
                 f"got shape {start.shape}"
             )
         reference = start[1:]
-    k = derive_constants(design)
+    k = finger_model(design)
     rotation, origin = consts.rotations[finger], consts.origins[finger]
     p_b = rotation.T @ (point - origin) if frame == "palm" else point.copy()
     lo, hi = consts.limits[1:, 0], consts.limits[1:, 1]
@@ -1066,7 +1070,8 @@ def solve_fingertip_ik(
     geometry = finger_geometry(q, design)
     tip_b = np.array(geometry.fingertip)
     error = float(np.linalg.norm(tip_b - p_b))
-    if str(geometry.status) != Status.OK.value:
+    # A near-singular pose is reached all the same (only its forces are unreliable).
+    if str(geometry.status) not in (Status.OK.value, Status.NEAR_SINGULAR.value):
         status, reason = str(geometry.status), str(geometry.reason)
     elif error <= IK_TIP_TOLERANCE_MM:
         status, reason = Status.OK.value, ""

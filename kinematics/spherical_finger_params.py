@@ -16,11 +16,29 @@ from functools import lru_cache
 import numpy as np
 
 from kinematics._validation import as_finite_scalar, require_in_range, require_positive
+from kinematics.spherical_finger_loops import HomeAssembly, assemble_at_home
 
 _DEG = math.pi / 180.0
 
 #: the assembly modes the transmission loops can be put together in at home (see the fields).
 ASSEMBLY_MODES = ("open", "crossed")
+#: the sides of the distal phalanx P8 can sit on (see ``p8_side``).
+P8_SIDES = ("dorsal", "palmar")
+
+#: The default actuator placement (rad): the lever angle at which the model's home d0 equals the
+#: value of the paper's printed chain at its printed home pose, d0 = 106.16 mm (Eqs 1-4, 29-31,
+#: 42, 50, 51 and loop 4 evaluated literally, psi1 = 180 deg, psi6 = -180 deg; then
+#: |d(d0)/dtheta1| = 26.28 mm/rad there, the printed F10/Theta1), on the side where a pulling
+#: actuator closes the finger. Derived by
+#: :func:`kinematics.spherical_finger_model.lever_angle_for_printed_home` (a test re-derives it):
+#: the lever is a bell crank whose arm to P9 stands 98.03 deg from its arm to P3, so that P9 hangs
+#: 100 mm below the O1 axis and the actuator runs into the palm (``kinematics/README.md``).
+LEVER_ANGLE_PRINTED_HOME: float = 1.7109140787880872
+#: The earlier placement (issue 3): P9 on the ray opposite P3 (a straight lever through P2), for
+#: which the printed loop-4 d0 formula holds with psi1 measured from 0 at home. It puts home 3.05
+#: deg from the actuator's dead centre (forces about 22 times smaller, all flipping sign 3 deg
+#: below home theta1); kept for comparison as ``SphericalFingerParams.straight_lever()``.
+LEVER_ANGLE_STRAIGHT: float = math.pi
 
 
 @dataclass(frozen=True)
@@ -49,10 +67,19 @@ class SphericalFingerParams:
             and are not fields.
 
     Choices the paper leaves open (defaults = the reading that fits the printed equations):
-        lever_angle: angle on the psi2 link from ray P2->P3 to ray P2->P9, measured in the
-            psi2 sense. pi (P9 on the ray opposite P3) is the only placement for which the
-            printed d0 formula (loop 4) holds with theta1 and psi2 as defined in the text.
+        lever_angle: angle on the psi2 link (the lever, pivot P2) from ray P2->P3 to ray P2->P9,
+            turning about the five-bar normal (+y at home). Default
+            :data:`LEVER_ANGLE_PRINTED_HOME` (98.03 deg): the placement that reproduces the
+            printed chain's home actuator, d0 = 106.16 mm and |d(d0)/dtheta1| = 26.28 mm/rad.
+            :data:`LEVER_ANGLE_STRAIGHT` (pi) is the earlier straight lever (3.05 deg from
+            dead centre at home).
         rocker_angle: angle on the rocker from ray P5->P7 to ray P5->P4; 0 (same ray).
+        p8_side: which side of the distal phalanx carries P8, at delta7 from its axis:
+            "dorsal" (away from the contact normal n4: the whole transmission lies behind the
+            finger, and theta6, theta7 grow as the finger closes, as the text says below Eq 4)
+            or "palmar" (the mirror image: in the paper's own angle senses Eq 3's printed
+            theta6 = -135.968 deg then holds, but theta6 and theta7 decrease as the finger
+            closes; ``kinematics/README.md``).
         rssr_assembly: "open" (P7 on the same side of the intermediate phalanx as P8 at home;
             |dpsi5/dtheta7| = 0.5227 at home, the planar ratio of the notes) or "crossed". (In
             route (a)'s angle senses the printed -acos root of Eq 31 gives the crossed mode:
@@ -82,10 +109,11 @@ class SphericalFingerParams:
     delta7: float = math.pi / 2.0
     alpha: float = 85.0 * _DEG
     eta: float = 40.0 * _DEG
-    lever_angle: float = math.pi
+    lever_angle: float = LEVER_ANGLE_PRINTED_HOME
     rocker_angle: float = 0.0
     rssr_assembly: str = "open"
     five_bar_assembly: str = "open"
+    p8_side: str = "dorsal"
 
     @classmethod
     def table_1(cls, **overrides: float | str) -> SphericalFingerParams:
@@ -103,6 +131,11 @@ class SphericalFingerParams:
         base.setdefault("k3", float(base.get("l2", cls.l2)) / 2.0)
         base.setdefault("k4", float(base.get("l3", cls.l3)) / 2.0)
         return cls(**base)  # type: ignore[arg-type]
+
+    @classmethod
+    def straight_lever(cls, **overrides: float | str) -> SphericalFingerParams:
+        """Table 1 with the earlier straight lever (``lever_angle = pi``, P9 opposite P3)."""
+        return cls.table_1(**{"lever_angle": LEVER_ANGLE_STRAIGHT, **overrides})
 
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "l3", "a0", "a1", "a2", "b1", "b2", "c0", "c1", "c2"):
@@ -139,8 +172,10 @@ class SphericalFingerParams:
             value = getattr(self, name)
             if value not in ASSEMBLY_MODES:
                 raise ValueError(f"{name} must be one of {ASSEMBLY_MODES}; got {value!r}")
-        # The loops must close at home; derive_constants raises naming the loop otherwise.
-        derive_constants(self)
+        if self.p8_side not in P8_SIDES:
+            raise ValueError(f"p8_side must be one of {P8_SIDES}; got {self.p8_side!r}")
+        # The loops must close at home; raises naming the loop and the rule otherwise.
+        home_assembly(self)
 
     def replace(self, **changes: float | str) -> SphericalFingerParams:
         """A copy with ``changes`` applied (validated); k1..k4 are kept as they are."""
@@ -188,29 +223,74 @@ def home_configuration(params: SphericalFingerParams | None = None) -> np.ndarra
     return np.array([h["theta1"], h["theta2"], h["theta6"], h["theta7"]])
 
 
-@dataclass(frozen=True)
-class _Constants:
-    """Pose-independent quantities of one design (proximal frame F = base frame at home)."""
+@lru_cache(maxsize=256)
+def home_assembly(params: SphericalFingerParams) -> HomeAssembly:
+    """The design put together at home (constants and assembly modes), cached per design.
 
-    radius: float  # R, sphere radius
-    z1: float  # |C P1| = |C P6|, Eq (40)
-    half_eta_chord: float  # rho = R sin(eta/2)
-    home: np.ndarray  # (4,)
-    p1: np.ndarray  # P1 in F
-    u2: np.ndarray  # C -> O2 (unit) in F
-    u5: np.ndarray  # C -> O5 (unit) in F
-    r2_in_f: np.ndarray  # (3, 3) columns x2, y2, z2 of the paper's frame R2, in F
-    c_hat1: np.ndarray  # P1 -> C (unit)
-    n1_local: np.ndarray  # n1 in the crank-1 body frame [u2, p3, u2 x p3]
-    n2_local: np.ndarray  # n2 in the crank-2 body frame [u5, p4, u5 x p4]
-    p11: np.ndarray  # P11 in the base (palm) frame
-    sigma_rssr: float  # +-1 root of the RSSR closure
-    sigma_five_bar: float  # +-1 root of the five-bar closure
+    Raises ``ValueError`` naming the loop and the rule when a loop cannot close at home
+    (:func:`kinematics.spherical_finger_loops.assemble_at_home`).
+    """
+    h = home_angles(params)
+    return assemble_at_home(params, (h["theta1"], h["theta2"], h["theta6"], h["theta7"]))
 
 
-@lru_cache(maxsize=64)
-def derive_constants(params: SphericalFingerParams) -> _Constants:
-    """Compute (and cache) the design's constants; raise ValueError if home cannot assemble."""
-    from kinematics import spatial_point_model as model  # local: model imports this module
+def printed_home_actuator(params: SphericalFingerParams | None = None) -> dict[str, float]:
+    """The paper's printed chain evaluated literally at its printed home pose (mm, rad).
 
-    return model.derive_constants(params)
+    The inputs are the printed home angles (Eq 1: theta1; Eq 3 as printed: theta6 = -theta1 -
+    pi/2 = -135.968 deg; Eq 4: theta7 = pi - delta7) and the paper's own senses of the crosses at
+    home, psi1 = pi and psi6 = -pi; v1 from Eqs 40-41 with l1' = l1 at home (the spherical
+    rectangle). Then, exactly as printed:
+
+    * Eq (29): M_O75 with s11 = -cos theta6, s12 = -sin theta6 cos psi6, s21 = sin theta6,
+      s22 = -cos psi6 cos theta6, X01 = l2;
+    * Eq (31): psi5 = atan2(e, d) - acos(f / sqrt(d^2 + e^2)) with the printed d, e, f;
+    * Eq (42): psi5' = -v1/2 - psi5;
+    * Eq (51): psi2' = atan(B/A) - acos(C / sqrt(A^2 + B^2)), A = 2 a1 c1 cos psi5' - 2 a1 l1,
+      B = 2 a1 c1 sin psi5', C = a1^2 - b1^2 + c1^2 - 2 c1 l1 cos psi5' + l1^2;
+    * Eq (50): psi2 = psi2' - v1/2;
+    * loop 4: d0 = sqrt(a0^2 + 2 a0 c0 (sin psi2 sin theta1 cos psi1 + cos psi2 cos theta1) + c0^2)
+      and F10/Theta1 = a0 c0 (sin psi2 cos psi1 cos theta1 - sin theta1 cos psi2) / d0.
+
+    For Table 1: psi5 = -113.006 deg, psi2 = -130.986 deg, d0 = 106.162 mm, F10/Theta1 = +26.275
+    mm/rad. The default actuator placement (:data:`LEVER_ANGLE_PRINTED_HOME`) reproduces this d0
+    and |F10/Theta1| at this project's home pose. (Evaluated with theta6 = +135.968 deg, the sign
+    under which theta6 grows as the finger closes, the same chain gives d0 = 109.27 mm;
+    ``kinematics/README.md`` explains both readings.)
+
+    Returns:
+        dict with psi5, psi5_prime, psi2_prime, psi2, v1 (rad), d0 (mm), dd0_dtheta1 (mm/rad).
+    """
+    p = SphericalFingerParams() if params is None else params
+    h = home_angles(p)
+    th1 = h["theta1"]
+    th6 = -th1 - math.pi / 2.0  # Eq 3 as printed
+    th7 = math.pi - p.delta7  # Eq 4
+    psi1, psi6 = math.pi, -math.pi
+    z1 = p.l1 * math.cos(p.eta / 2.0) / (2.0 * math.sin(p.alpha / 2.0))  # Eq 40
+    v1 = 2.0 * math.acos(p.l1 / (2.0 * z1))  # Eq 41 with l1' = l1 at home
+    s6, c6, cp = math.sin(th6), math.cos(th6), math.cos(psi6)
+    s11, s21, s12, s22, x01 = -c6, s6, -s6 * cp, -cp * c6, p.l2  # Eq 29
+    s7, c7 = math.sin(th7), math.cos(th7)
+    a2, b2, c2 = p.a2, p.b2, p.c2
+    d = -2 * a2 * c2 * s21 * s7 + 2 * a2 * s11 * (x01 - c2 * c7)
+    e = -2 * a2 * c2 * s22 * s7 + 2 * a2 * s12 * (x01 - c2 * c7)
+    f = -(x01**2) + 2 * x01 * c2 * c7 - a2**2 + b2**2 - c2**2
+    psi5 = math.atan2(e, d) - math.acos(f / math.hypot(d, e))  # Eq 31
+    psi5p = -v1 / 2.0 - psi5  # Eq 42
+    a1, b1, c1, l1 = p.a1, p.b1, p.c1, p.l1
+    big_a = 2 * a1 * c1 * math.cos(psi5p) - 2 * a1 * l1
+    big_b = 2 * a1 * c1 * math.sin(psi5p)
+    big_c = a1**2 - b1**2 + c1**2 - 2 * c1 * l1 * math.cos(psi5p) + l1**2
+    psi2p = math.atan(big_b / big_a) - math.acos(big_c / math.hypot(big_a, big_b))  # Eq 51
+    psi2 = psi2p - v1 / 2.0  # Eq 50
+    a0, c0 = p.a0, p.c0
+    inner = math.sin(psi2) * math.sin(th1) * math.cos(psi1) + math.cos(psi2) * math.cos(th1)
+    d0 = math.sqrt(a0**2 + 2 * a0 * c0 * inner + c0**2)
+    dd0 = (
+        a0 * c0 * (math.sin(psi2) * math.cos(psi1) * math.cos(th1) - math.sin(th1) * math.cos(psi2))
+    ) / d0
+    return {
+        "psi5": psi5, "psi5_prime": psi5p, "psi2_prime": psi2p, "psi2": psi2, "v1": v1,
+        "d0": d0, "dd0_dtheta1": dd0,
+    }  # fmt: skip

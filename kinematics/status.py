@@ -23,6 +23,9 @@ class Status(str, Enum):
     NOT_CONVERGED = "not_converged"
     #: the pose is at (or numerically too close to) a singularity of J, T or a sub-loop.
     SINGULAR = "singular"
+    #: the pose is regular, but so close to a singularity (a dead point, the actuator's dead
+    #: centre, a force amplified beyond a documented bound) that its numbers are not reliable.
+    NEAR_SINGULAR = "near_singular"
     #: a closed loop of the mechanism cannot be assembled at this pose.
     CANNOT_ASSEMBLE = "cannot_assemble"
 

@@ -81,3 +81,35 @@ def test_ruff_rejects_a_gui_import_in_the_core() -> None:
         cwd=KINEMATICS.parent,
     )
     assert allowed.returncode == 0, allowed.stdout
+
+
+def test_no_two_core_modules_import_each_other() -> None:
+    """The core's import graph (function-level imports included) has no cycle: a model knows
+    nothing of what is built on it (issue 7: the params and the model imported each other)."""
+    graph: dict[str, set[str]] = {}
+    for path in KINEMATICS.glob("*.py"):
+        name = path.stem
+        graph[name] = {
+            module.split(".")[1]
+            for _, module in _imported_modules(path)
+            if module.startswith("kinematics.") and module.count(".") == 1
+        }
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):  # from kinematics import x
+            if isinstance(node, ast.ImportFrom) and node.module == "kinematics":
+                graph[name] |= {alias.name for alias in node.names}
+    state: dict[str, int] = {}
+
+    def visit(node: str, trail: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycle = " -> ".join([*trail[trail.index(nxt) :], nxt])
+                raise AssertionError(f"import cycle in kinematics/: {cycle}")
+            if nxt in graph and state.get(nxt) is None:
+                visit(nxt, [*trail, nxt])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if state.get(node) is None:
+            visit(node, [node])

@@ -33,7 +33,7 @@ from kinematics.spherical_finger import (  # noqa: E402
     finger_geometry,
     home_configuration,
 )
-from kinematics.spherical_finger_params import derive_constants  # noqa: E402
+from kinematics.spherical_finger_model import finger_model  # noqa: E402
 from kinematics.status import Status  # noqa: E402
 
 DEG = math.pi / 180.0
@@ -70,7 +70,7 @@ def test_fingertip_model_matches_the_engine() -> None:
     rng = np.random.default_rng(7)
     x = rng.uniform(LIMITS[1:, 0], LIMITS[1:, 1], size=(500, 3))
     design = PARAMS.finger
-    k = derive_constants(design)
+    k = finger_model(design)
     geometry = finger_geometry(np.column_stack([np.full(500, HOME[0]), x]), design)
     assert np.all(geometry.ok)
     assert np.max(np.abs(hand._tip(x, design, k) - geometry.fingertip)) < 1e-9
@@ -86,7 +86,7 @@ def test_fingertip_model_matches_the_engine() -> None:
 
 def test_fingertip_jacobian_matches_central_differences() -> None:
     design = PARAMS.finger
-    k = derive_constants(design)
+    k = finger_model(design)
     x = np.array([-95.0, 160.0, 120.0]) * DEG
     _, jac = hand._tip_and_jacobian(x, design, k)
     h = 1e-6

@@ -244,8 +244,11 @@ def test_actuator_gradient_matches_central_differences() -> None:
 
 
 def test_actuator_length_equals_the_printed_loop_4_formula() -> None:
+    """The printed loop-4 length holds at every pose for the straight lever (P9 opposite P3),
+    with psi1 measured from 0 at home (``SphericalFingerParams.straight_lever``)."""
+    straight = SphericalFingerParams.straight_lever()
     q = _random_ok_poses(40)
-    g = finger_geometry(q)
+    g = finger_geometry(q, straight)
     psi1, psi2 = g.passive_angles["psi1"], g.passive_angles["psi2"]
     a0, c0, th1 = P.a0, P.c0, q[:, 0]
     printed = np.sqrt(
@@ -253,7 +256,7 @@ def test_actuator_length_equals_the_printed_loop_4_formula() -> None:
         + 2 * a0 * c0 * (np.sin(psi2) * np.sin(th1) * np.cos(psi1) + np.cos(psi2) * np.cos(th1))
         + c0**2
     )
-    np.testing.assert_allclose(actuator_length(q), printed, atol=1e-9)
+    np.testing.assert_allclose(actuator_length(q, straight), printed, atol=1e-9)
 
 
 def test_jacobian_zero_pattern_and_virtual_work() -> None:
@@ -294,9 +297,16 @@ def test_transmission_matrix_reproduces_the_torques() -> None:
 
 
 def test_positive_f10_pulls_and_closes_at_home() -> None:
+    """d0 shrinks as theta1 closes (pulling closes the proximal joint), at the rate of the
+    paper's printed F10/Theta1 evaluated at its printed home pose (26.28 mm/rad)."""
     grad = -actuator_torques(HOME)
-    assert grad[0] < 0.0  # d0 shrinks as theta1 closes: pulling closes the proximal joint
-    assert grad[0] == pytest.approx(-1.1628, abs=1e-4)
+    assert grad[0] < 0.0
+    printed = sf.printed_home_actuator(P)["dd0_dtheta1"]
+    assert printed == pytest.approx(26.28, abs=5e-3)  # the chain as printed, to its precision
+    assert grad[0] == pytest.approx(-printed, abs=5e-3)
+    step = np.array([1e-6, 0.0, 0.0, 0.0])
+    fd = (actuator_length(HOME + step) - actuator_length(HOME - step)) / 2e-6
+    assert grad[0] == pytest.approx(float(fd), abs=1e-6)
 
 
 def test_forces_at_home() -> None:
@@ -654,12 +664,25 @@ def test_figure_11_slice_has_no_stable_pose() -> None:
     t2 = np.linspace(-math.pi + 0.01, -0.01, 81)
     t6 = np.linspace(HOME[2] - math.pi / 2, HOME[2] + math.pi / 2, 81)
     m = stability_map(t2, t6)
-    assert np.all(m.ok)
+    assert m.ok.mean() > 0.9  # the rest is near singular (a transmission angle below 2 deg)
     assert not np.any(m.stable)
-    assert np.all(m.forces[..., 2] * m.forces[..., 3] < 0.0)
+    assert np.all(m.forces[..., 2][m.ok] * m.forces[..., 3][m.ok] < 0.0)
     q = np.tile(HOME, (2, 1))
     q[:, 1] = HOME[1] + np.array([-0.05, 0.05])
-    f1 = contact_forces(q).f[:, 0]
+    assert np.all(contact_forces(q).f[:, 0] > 0.0)  # the default lever: f1 > 0 about home
+
+
+def test_f1_changes_sign_1_92_deg_below_home_with_the_straight_lever() -> None:
+    """Issue 7's figure: with the straight lever f1 = 0 on theta6 = home at theta2 = -1.9443
+    rad, 1.92 deg below home (the earlier README said 1.2 deg)."""
+    straight = SphericalFingerParams.straight_lever()
+    q = np.tile(HOME, (2, 1))
+    q[:, 1] = [-1.9444, -1.9442]
+    # The straight lever's home is near singular (3.05 deg from the actuator's dead centre), so
+    # contact_forces withholds f there; solve J^T f = tau from the public J and tau instead.
+    assert np.all(contact_forces(q, straight).status == Status.NEAR_SINGULAR.value)
+    jac, tau = contact_jacobian(q, straight), actuator_torques(q, straight)
+    f1 = np.linalg.solve(np.swapaxes(jac, -1, -2), tau[..., None])[:, 0, 0]
     assert f1[0] < 0.0 < f1[1]
 
 

@@ -52,7 +52,7 @@ def poses() -> st.SearchStrategy[np.ndarray]:
 def test_every_loop_closes(q: np.ndarray) -> None:
     g = finger_geometry(q)
     assert np.all(np.isfinite(g.points)) and np.all(np.isfinite(g.link_frames))
-    if bool(g.ok):
+    if str(g.status) in {Status.OK.value, Status.NEAR_SINGULAR.value}:  # the loops close
         assert float(g.max_residual) < 1e-9, g.loop_residuals
     else:
         assert str(g.status) in {Status.CANNOT_ASSEMBLE.value, Status.SINGULAR.value}

@@ -46,9 +46,9 @@ from kinematics.spherical_finger import (
     finger_geometry,
     spherical_4r,
 )
+from kinematics.spherical_finger_model import finger_model
 from kinematics.spherical_finger_params import (
     SphericalFingerParams,
-    derive_constants,
     home_angles,
     home_configuration,
 )
@@ -105,7 +105,8 @@ def test_routes_agree_across_the_workspace() -> None:
     n = 2000
     q = HOME + rng.uniform(-np.pi, np.pi, (n, 4))
     q[:, 1] = rng.uniform(-np.pi + 1e-3, -1e-3, n)
-    ok_b = finger_geometry(q, P).ok
+    g = finger_geometry(q, P)
+    ok_b = g.ok | (g.status == "near_singular")  # the loops close (near singular included)
     chain = closed_form_chain(q, P)
     assert ok_b.sum() > 1500
     np.testing.assert_array_equal(chain.assembles, ok_b)  # same assembly domain
@@ -368,7 +369,7 @@ def test_eq20_printed_frame_and_p6z_sign() -> None:
     q[:, 0] = HOME[0]  # base frame = proximal frame F, whose R2 axes are known
     g = finger_geometry(q, P)
     radius = P.l1 / (2 * np.sin(P.alpha / 2))
-    r2 = (g.point("P6") - g.point("C")) @ derive_constants(P).r2_in_f / radius  # R2 components
+    r2 = (g.point("P6") - g.point("C")) @ finger_model(P).r2_in_f / radius  # R2 components
     th3 = closed_form_chain(q, P).angles["theta3"]
     ours = eq20_p6_unit(q[:, 1], th3, P.alpha, P.eta)
     sa, ca, se, ce = np.sin(P.alpha), np.cos(P.alpha), np.sin(P.eta), np.cos(P.eta)
@@ -415,7 +416,7 @@ def test_eq26_28_as_printed_are_dp6_in_r2() -> None:
     q[:, 0] = HOME[0]  # base frame = proximal frame F
     r = closed_form_chain(q, P)
     printed = _eq26_28_dp6(q[:, 1], r.angles["theta3"], r.ratios["dtheta3"], P)
-    r2 = derive_constants(P).r2_in_f
+    r2 = finger_model(P).r2_in_f
     fd = np.stack([_fd(lambda x: finger_geometry(x, P).point("P6") @ r2, qi, 1) for qi in q])
     np.testing.assert_allclose(printed, fd, atol=1e-7)
 
@@ -534,20 +535,24 @@ def test_eq51_printed_atan2_and_l1() -> None:
 
 
 def test_loop4_printed_f10_gamma2_sign() -> None:
+    """With the straight lever, route (a)'s d0 is the printed loop-4 length."""
+    ps = SphericalFingerParams.straight_lever()
     th1, psi1, psi2, h = 0.9, 0.2, 0.7, 1e-6
-    fd = (_loop4(th1, psi1, psi2 + h, P)[0] - _loop4(th1, psi1, psi2 - h, P)[0]) / (2 * h)
-    d0 = _loop4(th1, psi1, psi2, P)[0]
+    fd = (_loop4(th1, psi1, psi2 + h, ps)[0] - _loop4(th1, psi1, psi2 - h, ps)[0]) / (2 * h)
+    d0 = _loop4(th1, psi1, psi2, ps)[0]
     printed = (
         P.a0 * P.c0 * (np.sin(psi2) * np.cos(th1) - np.sin(th1) * np.cos(psi1) * np.cos(psi2)) / d0
     )
-    assert _loop4(th1, psi1, psi2, P)[3] == pytest.approx(fd, abs=1e-8)
+    assert _loop4(th1, psi1, psi2, ps)[3] == pytest.approx(fd, abs=1e-8)
     assert printed == pytest.approx(-fd, abs=1e-8) and abs(fd) > 0.1
     for j, x in ((1, th1), (2, psi1)):
         args = [th1, psi1, psi2]
         args[j - 1] = x + h
-        up = _loop4(*args, P)[0]
+        up = _loop4(*args, ps)[0]
         args[j - 1] = x - h
-        assert _loop4(th1, psi1, psi2, P)[j] == pytest.approx((up - _loop4(*args, P)[0]) / (2 * h))
+        assert _loop4(th1, psi1, psi2, ps)[j] == pytest.approx(
+            (up - _loop4(*args, ps)[0]) / (2 * h)
+        )
 
 
 def test_eq52_printed_layout_gives_wrong_torques() -> None:

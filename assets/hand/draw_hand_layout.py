@@ -39,7 +39,7 @@ from kinematics.hand import (  # noqa: E402
     hand_pose,
 )
 from kinematics.spherical_finger import POINT_NAMES  # noqa: E402
-from kinematics.spherical_finger_params import derive_constants  # noqa: E402
+from kinematics.spherical_finger_model import finger_model  # noqa: E402
 
 COLOURS = ("#1f77b4", "#d62728", "#2ca02c")  # fingers 1, 2, 3
 #: polylines drawn per finger: (point names, line width, style)
@@ -76,7 +76,7 @@ def draw_top(ax, grasp: str, params: HandParams) -> None:
     sweep_q[:, :, 3] += flex[:, None]
     sweep = hand_pose(sweep_q, params).fingertips
     centres = finger_centres(params)
-    radius = derive_constants(params.finger).radius
+    radius = finger_model(params.finger).radius
     ax.add_patch(plt.Circle((0, 0), params.palm_radius, color="#eeeeee", zorder=0))
     ax.add_patch(plt.Circle((0, 0), params.palm_radius, fill=False, color="#999999", lw=0.8))
     grasp_centre = np.array(params.grasp_centre)

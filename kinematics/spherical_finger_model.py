@@ -1,0 +1,1059 @@
+"""The Hamon finger as a model built once per design, evaluated at many poses (route (b)).
+
+As pinocchio separates a constant ``Model`` from the per-evaluation ``Data``, a
+:class:`FingerModel` holds what a design fixes once and for all: its derived constants (sphere
+radius, the ground of the spherical 4R, P1, P11, the crank-normal directions), the assembly modes
+of the RSSR and of the five-bar chosen at home, and the home pose. :func:`finger_model` builds it
+(cached per design); its methods evaluate poses and never re-derive the design. The module-level
+functions of :mod:`kinematics.spherical_finger` are thin conveniences over these methods.
+
+The loops are closed by :mod:`kinematics.spherical_finger_loops`, one function per loop of the
+paper. J and the actuator torques are their exact derivatives, by complex-step differentiation
+(step 1e-30 rad: the truncation error is ~1e-60, i.e. the derivatives are exact in float64):
+
+    J[i, j] = n_i . dS_i/dq_j,   tau_j = -f10 d(d0)/dq_j,   J^T f = tau   (Eqs 5, 7, 52 corrected)
+
+Two evaluation paths share that one construction: a vectorised one (numpy arrays, any batch
+shape; maps and sweeps) and a scalar one for a single pose (plain Python numbers, about 10 times
+less overhead than numpy for one pose; the grasp closing evaluates the finger thousands of times).
+A test checks that both give the same numbers.
+
+Units mm, rad, N; frames and signs as in :mod:`kinematics.spherical_finger` and
+``kinematics/README.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from kinematics import spherical_finger_loops as loops
+from kinematics._validation import as_finite_scalar, as_float_array
+from kinematics.spherical_4r import MODE_CHANGE_TOLERANCE, _theta3_from_u4, _theta5_from_u4
+from kinematics.spherical_finger_loops import (
+    DEAD_POINT_TOLERANCE,
+    NUMPY,
+    NUMPY_COMPLEX,
+    PYTHON,
+    PYTHON_COMPLEX,
+    Chain,
+    Vec,
+    cross,
+    dot,
+    evaluate_chain,
+    root_margin,
+    sub,
+)
+from kinematics.spherical_finger_params import (
+    SphericalFingerParams,
+    home_assembly,
+    home_configuration,
+)
+from kinematics.status import Status
+
+#: sin(angle P1 C P6) below this: the five-bar plane (C, P1, P6) is undefined.
+PLANE_TOLERANCE: float = 1.0e-9
+#: cond(J) (2-norm; J is in mm throughout, so the number is unit-free) above which a pose counts
+#: as singular: the contact forces then carry a relative error above ~1e-8 and grow without bound.
+CONDITION_LIMIT: float = 1.0e8
+#: |d(d0)/dtheta1| (mm/rad) below which the paper's T (Eq 52, corrected) cannot be inverted.
+TRANSMISSION_TOLERANCE: float = 1.0e-9
+#: d0 (mm) below which the actuator's direction P11 -> P9 is undefined (pose singular).
+ACTUATOR_TOLERANCE: float = 1.0e-9
+#: Near-singular transmission (status ``near_singular``): the largest contact force per newton of
+#: actuator force above this bound. The forces of a pose are amplified without bound as a loop
+#: approaches a dead point; beyond 100 N per N, a 1 % error in a length moves the forces by more
+#: than the actuator force itself. At home the forces are 0.33 N per N or less (Table 1).
+FORCE_AMPLIFICATION_LIMIT: float = 100.0
+#: ... the smallest transmission angle of the five-bar or the RSSR below this (rad, 2 deg): the
+#: angle between a coupler rod and the path of the crank point it drives (90 deg is perfect, 0 a
+#: dead point, where the loop's velocity ratios blow up).
+TRANSMISSION_ANGLE_LIMIT: float = math.radians(2.0)
+#: ... the actuator within this angle of its dead centre (rad, 5 deg): the angle at O1 between
+#: O1 P9 and O1 P11 (seen along the O1 axis) is within this of 0 or 180 deg. At the dead centre
+#: the actuator exerts no torque and every force changes sign (T of Eq 52 is singular there);
+#: the angle is also how far theta1 may turn before that happens, so within 5 deg a small error
+#: of pose or placement reverses the stability verdict (the forces are below 9 % of what the
+#: same pull gives at right angles). The straight lever's home, 3.05 deg away, is flagged.
+ACTUATOR_DEAD_CENTRE_LIMIT: float = math.radians(5.0)
+#: complex-step size (rad).
+COMPLEX_STEP: float = 1.0e-30
+
+#: every named point, in the order of :attr:`FingerGeometry.points` (O1 = P1 = P2; O6 = P6 = P5;
+#: V1 = C).
+POINT_NAMES: tuple[str, ...] = (
+    "C", "O1", "O2", "O3", "O4", "O5", "O6", "O7",
+    "P1", "P2", "P3", "P4", "P5", "P6", "P7", "P8", "P9", "P10", "P11",
+    "S1", "S2", "S3", "S4", "V1", "tip",
+)  # fmt: skip
+
+#: rigid links with a frame, and the named points each carries (documented in the README).
+LINK_POINTS: dict[str, tuple[str, ...]] = {
+    "palm": ("P11",),  # and the O1 axis through P1
+    "proximal": ("C", "O1", "P1", "O2", "O5", "V1"),
+    "crank_1": ("C", "O2", "O3", "S1"),
+    "crank_2": ("C", "O5", "O4", "S2"),
+    "coupler": ("O3", "O4", "P6", "O6"),
+    "intermediate": ("O6", "O7", "S3"),
+    "distal": ("O7", "P8", "S4", "tip"),
+    "cross_1": ("P1", "P2"),
+    "cross_6": ("P6", "P5"),
+    "lever": ("P2", "P3", "P9"),
+    "five_bar_coupler": ("P3", "P4"),
+    "rocker": ("P5", "P4", "P7"),
+    "rssr_rod": ("P7", "P8"),
+    "actuator_cylinder": ("P11", "P10"),
+    "actuator_rod": ("P9", "P10"),
+}
+LINK_NAMES: tuple[str, ...] = tuple(LINK_POINTS)
+
+_REASONS = {
+    "mode": "spherical 4R at a mode-change point (theta2 = 0 or -pi): the parallelogram and "
+    "anti-parallelogram modes meet, the 4R gains an instantaneous degree of freedom",
+    "beyond": "theta2 lies beyond a 4R mode-change point (0 or -pi) as seen from home; the "
+    "working (parallelogram) mode spans theta2 in (-pi, 0)",
+    "rssr": "the RSSR loop (P5, P7, P8, O7) cannot close: |P5 P8| is outside [|a2 - b2|, a2 + b2]",
+    "five_bar": "the five-bar loop (P2, P3, P4, P5) cannot close: |P2 P4| is outside "
+    "[|a1 - b1|, a1 + b1]",
+    "rssr_dead": "the RSSR loop (P5, P7, P8, O7) is at a dead point (its two assembly modes meet)",
+    "five_bar_dead": "the five-bar loop (P2, P3, P4, P5) is at a dead point (its two assembly "
+    "modes meet)",
+    "plane": "P1, C and P6 are aligned: the five-bar plane (C, P1, P6) is undefined",
+    "J": "the contact Jacobian J is singular (cond(J) > CONDITION_LIMIT = 1e8)",
+    "T": "the transmission matrix T is singular: d(d0)/dtheta1 = 0 (|.| < 1e-9 mm/rad)",
+    "finite": "J or the actuator torques are not finite at this pose",
+    "actuator": "the actuator has (nearly) zero length, P9 on P11: its line of action is "
+    "undefined (d0 < 1e-9 mm)",
+    "dead_centre": "near singular: the actuator is within 5 deg of its dead centre (O1, P9 and "
+    "P11 nearly aligned): it exerts almost no torque and every force changes sign close by",
+    "five_bar_angle": "near singular: the five-bar's transmission angle is below 2 deg (a rod "
+    "nearly aligned with its crank): the forces are not reliable",
+    "rssr_angle": "near singular: the RSSR's transmission angle is below 2 deg (a rod nearly "
+    "aligned with its crank): the forces are not reliable",
+    "amplification": "near singular: a contact force exceeds 100 N per N of actuator force "
+    "(close to a dead point of a loop): the forces are not reliable",
+}
+
+
+def _read_only(array: Any) -> np.ndarray:
+    """A read-only array of ``array`` (copied only when it is a view or not an array)."""
+    if not (isinstance(array, np.ndarray) and array.flags.owndata):
+        array = np.array(array)
+    array.setflags(write=False)
+    return array
+
+
+def _wrap(angle: Any) -> Any:
+    """Angle wrapped to (-pi, pi]."""
+    if isinstance(angle, float):
+        return math.pi - math.fmod(math.pi - angle, 2.0 * math.pi) % (2.0 * math.pi)
+    return np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
+
+
+def _apply_rules(shape: tuple[int, ...], rules, status=None, reason=None):
+    """(status, reason) string arrays: the first rule whose mask holds decides a pose; poses
+    already decided (status not ok) keep their status. ``rules`` = [(mask, Status, key)]."""
+    if shape == ():  # one pose: plain Python (numpy's per-call overhead would dominate)
+        current = Status.OK.value if status is None else np.asarray(status).item()
+        text = "" if reason is None else np.asarray(reason).item()
+        if current == Status.OK.value:
+            for mask, code, key in rules:
+                if bool(mask):
+                    current, text = code.value, _REASONS[key]
+                    break
+        return np.array(current, dtype="<U20"), np.array(text, dtype=object)
+    if status is None:
+        status = np.full(shape, Status.OK.value, dtype="<U20")
+        reason = np.full(shape, "", dtype=object)
+    decided = status != Status.OK.value
+    for mask, code, key in rules:
+        if not np.any(mask):
+            continue
+        hit = np.broadcast_to(mask, shape) & ~decided
+        if np.any(hit):
+            status = np.where(hit, code.value, status)
+            reason = np.where(hit, _REASONS[key], reason)
+            decided = decided | hit
+    return status, np.asarray(reason, dtype=object)
+
+
+def _split_q(q: object) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    q = as_float_array("q", q, (4,))
+    return q, (q[..., 0], q[..., 1], q[..., 2], q[..., 3])
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class FingerGeometry:
+    """Every named point, contact and link frame of the finger at a batch of poses.
+
+    Attributes (batch shape ``(...)`` is that of ``q[..., 0]``; mm and rad; frame B, see
+    :mod:`kinematics.spherical_finger`):
+        q: ``(..., 4)`` the poses (theta1, theta2, theta6, theta7).
+        points: ``(..., N, 3)`` the named points in the order of :data:`POINT_NAMES`
+            (N = 25: C, O1..O7, P1..P11, S1..S4, V1, tip; O1 = P1 = P2, O6 = P5 = P6, V1 = C).
+        contact_points: ``(..., 4, 3)`` S1..S4.
+        contact_directions: ``(..., 4, 3)`` unit n1..n4, the direction of the force the finger
+            applies on the object at S_i (+x at home).
+        link_frames: ``(..., L, 4, 4)`` one homogeneous frame per rigid link, in the order of
+            :data:`LINK_NAMES` (the points each link carries: :data:`LINK_POINTS`).
+        fingertip: ``(..., 3)`` the distal phalanx's end (l3 from O7).
+        d0: ``(...)`` actuator length |P9 P11|, mm (loop 4).
+        passive_angles: dict of ``(...)`` arrays, rad: theta3, theta5 (4R), psi1, psi6 (the
+            crosses at P1 and P6 about C->P1, C->P6), v1 (pi - angle P1 C P6, Eq 20), psi2 (lever
+            P2->P3 from P2->C, five-bar), psi5 (rocker P5->P7 from P5->C, RSSR).
+        transmission: :class:`Transmission` (dead centre and transmission angles).
+        loop_residuals: dict of ``(...)`` arrays, mm: the largest violation of each closure
+            recomputed from the points (keys: sphere, spherical_4r, five_bar, rssr, phalanges,
+            actuator, joints); ~1e-13 where the pose assembles.
+        max_residual: ``(...)`` the largest of them.
+        margins: dict of ``(...)`` distances to a branch event (unit-free): mode (4R), plane,
+            rssr, five_bar (relative separation of the two roots of the closure).
+        status: ``(...)`` str (``Status`` values): ok, singular, near_singular,
+            outside_joint_limits, cannot_assemble.
+        reason: ``(...)`` str, empty when ok.
+
+    Where a loop cannot close, the points are still finite (the closure's discriminant is
+    clamped to zero) but meaningless: check ``ok``.
+    """
+
+    q: np.ndarray
+    points: np.ndarray
+    contact_points: np.ndarray
+    contact_directions: np.ndarray
+    link_frames: np.ndarray
+    fingertip: np.ndarray
+    d0: np.ndarray
+    passive_angles: dict[str, np.ndarray]
+    transmission: Transmission
+    loop_residuals: dict[str, np.ndarray]
+    max_residual: np.ndarray
+    margins: dict[str, np.ndarray]
+    status: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        """``(...)`` bool: the pose assembles and is regular."""
+        return self.status == Status.OK.value
+
+    def point(self, name: str) -> np.ndarray:
+        """``(..., 3)`` the named point (one of :data:`POINT_NAMES`)."""
+        if name not in POINT_NAMES:
+            raise ValueError(f"name must be one of {POINT_NAMES}; got {name!r}")
+        return self.points[..., POINT_NAMES.index(name), :]
+
+    def frame(self, link: str) -> np.ndarray:
+        """``(..., 4, 4)`` the frame of ``link`` (one of :data:`LINK_NAMES`)."""
+        if link not in LINK_NAMES:
+            raise ValueError(f"link must be one of {LINK_NAMES}; got {link!r}")
+        return self.link_frames[..., LINK_NAMES.index(link), :, :]
+
+
+@dataclass(frozen=True, eq=False)
+class Transmission:
+    """How well the actuator and the linkages transmit force, at a batch of poses (rad, (...)).
+
+    Attributes:
+        actuator_dead_centre: the angle at O1 between O1 -> P9 and O1 -> P11 seen along the O1
+            axis, folded to [0, pi/2]: 0 at the actuator's dead centre (O1, P9, P11 aligned, no
+            torque on theta1), pi/2 at its best. (Home, Table 1: 85.02 deg; with the straight
+            lever: 3.05 deg.)
+        five_bar: the smaller transmission angle of the five-bar, at P3 (rod P3P4 against the
+            path of P3 about P2) and at P4 (about P5), in [0, pi/2]: 0 at a dead point.
+        rssr: the same for the RSSR, at P7 (about the P5 axis) and at P8 (about the O7 axis).
+    """
+
+    actuator_dead_centre: np.ndarray
+    five_bar: np.ndarray
+    rssr: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ContactForces:
+    """Contact forces of the finger on the object at a batch of poses (Eq 5, corrected).
+
+    Attributes (batch shape ``(...)``):
+        q: ``(..., 4)`` rad.   f10: actuator tension, N (positive pulls).
+        f: ``(..., 4)`` N, f1..f4 along n1..n4 (positive pushes on the object). The pose is a
+            stable grasp when all four are > 0. Set to 0 where the status is not ok (never NaN,
+            never a number that the status calls unreliable).
+        jacobian: ``(..., 4, 4)`` mm, J of :func:`contact_jacobian`.
+        tau: ``(..., 4)`` N mm, actuator joint torques (:func:`actuator_torques`).
+        d0: ``(...)`` mm.   d0_gradient: ``(..., 4)`` mm/rad.
+        condition: ``(...)`` cond(J) (2-norm); the pose is singular above
+            :data:`CONDITION_LIMIT`.
+        amplification: ``(...)`` max_i |f_i| / |f10| of the solved forces (before they are
+            zeroed), or inf where J^T f = tau cannot be solved.
+        transmission: :class:`Transmission` at the poses.
+        status: ``(...)`` str: ok, singular (4R change point, dead point of a loop, J or T
+            singular, d0 ~ 0), near_singular (actuator within 5 deg of its dead centre, a
+            transmission angle below 2 deg, or an amplification above 100),
+            outside_joint_limits (theta2 beyond a 4R change point), cannot_assemble.
+        reason: ``(...)`` str, empty when ok.
+
+    For one pose (``q`` of shape (4,)), ``f`` is (4,) and status/reason are 0-d arrays
+    (``str(result.status)``, ``bool(result.ok)``).
+    """
+
+    q: np.ndarray
+    f10: float
+    f: np.ndarray
+    jacobian: np.ndarray
+    tau: np.ndarray
+    d0: np.ndarray
+    d0_gradient: np.ndarray
+    condition: np.ndarray
+    amplification: np.ndarray
+    transmission: Transmission
+    status: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        """``(...)`` bool."""
+        return self.status == Status.OK.value
+
+    @property
+    def stable(self) -> np.ndarray:
+        """``(...)`` bool: ok and every f_i > 0."""
+        return self.ok & np.all(self.f > 0.0, axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class StabilityMap:
+    """Contact forces over a theta2 x theta6 grid with theta1, theta7 fixed (Figure 11).
+
+    Attributes:
+        theta2s: ``(n2,)`` rad.  theta6s: ``(n6,)`` rad.  theta1, theta7: the fixed angles, rad.
+        f10: N.
+        forces: ``(n2, n6, 4)`` N, f1..f4 (0 where not ok).
+        status: ``(n2, n6)`` str (``Status`` values).  ok: ``(n2, n6)`` bool.
+        stable: ``(n2, n6)`` bool: ok and all f_i > 0.
+        condition: ``(n2, n6)`` cond(J).
+    """
+
+    theta2s: np.ndarray
+    theta6s: np.ndarray
+    theta1: float
+    theta7: float
+    f10: float
+    forces: np.ndarray
+    status: np.ndarray
+    ok: np.ndarray
+    stable: np.ndarray
+    condition: np.ndarray
+
+
+# --------------------------------------------------------------------------------------------
+# The model
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _Kinetostatics:
+    """J, d0, grad d0, the transmission and the status of the geometry's exact singularities at
+    a batch of poses (internal; the near-singular rules are applied with the forces)."""
+
+    jacobian: np.ndarray  # (..., 4, 4)
+    d0: np.ndarray  # (...)
+    d0_gradient: np.ndarray  # (..., 4)
+    transmission: Transmission
+    status: np.ndarray
+    reason: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class FingerModel:
+    """A design turned into a model once: constants, assembly modes, home (build with
+    :func:`finger_model`). Methods evaluate poses ``q (..., 4)`` (rad) of this design.
+
+    Attributes:
+        params: the design.
+        constants: :class:`kinematics.spherical_finger_loops.FingerConstants` (frame F = B at
+            home: y along the O1 axis, z from P1 to P6, C at the origin).
+        sigma_rssr, sigma_five_bar: the roots (+-1) of the two closures on the design's
+            assembly modes, picked at home.
+        home: ``(4,)`` rad, Eqs 1-4 (theta6's sign corrected).
+    """
+
+    params: SphericalFingerParams
+    constants: loops.FingerConstants
+    sigma_rssr: float
+    sigma_five_bar: float
+    home: np.ndarray
+
+    # -- derived constants as arrays (frame F), for callers that build on the model ---------
+    @property
+    def radius(self) -> float:
+        """R = l1 / (2 sin(alpha/2)), mm: the sphere of the spherical mechanism."""
+        return self.constants.radius
+
+    @property
+    def z1(self) -> float:
+        """|C P1| = |C P6| = R cos(eta/2), mm (Eq 40)."""
+        return self.constants.z1
+
+    @property
+    def half_eta_chord(self) -> float:
+        """R sin(eta/2), mm: half the chord of an eta-link."""
+        return self.constants.half_eta_chord
+
+    @property
+    def p1(self) -> np.ndarray:
+        """``(3,)`` P1 = O1 = P2, mm."""
+        return np.array(self.constants.p1)
+
+    @property
+    def u2(self) -> np.ndarray:
+        return np.array(self.constants.u2)
+
+    @property
+    def u5(self) -> np.ndarray:
+        return np.array(self.constants.u5)
+
+    @property
+    def r2_in_f(self) -> np.ndarray:
+        """``(3, 3)`` columns: the paper's frame R2 (x2, y2, z2 = O2 -> C) in frame F."""
+        k = self.constants
+        return np.column_stack([k.x2, k.y2, k.z2])
+
+    # -- evaluation --------------------------------------------------------------------------
+    def _chain(self, th1, th2, th6, th7, m, shared=None) -> Chain:
+        return evaluate_chain(
+            th1, th2, th6, th7, self.params, self.constants, self.sigma_rssr,
+            self.sigma_five_bar, m, shared=shared,
+        )  # fmt: skip
+
+    def geometry(self, q: object) -> FingerGeometry:
+        """Every point, contact and link frame at ``q (..., 4)``; see :class:`FingerGeometry`.
+
+        Never raises for a finite pose; ``ValueError`` for a wrong shape or a NaN/inf entry.
+        """
+        q, (th1, th2, th6, th7) = _split_q(q)
+        return _geometry(self, q, th1, th2, th6, th7)
+
+    def pose_status(self, q: object) -> tuple[np.ndarray, np.ndarray]:
+        """(status, reason) of the geometry at ``q (..., 4)`` without building every point
+        (the rules of :class:`FingerGeometry`'s status)."""
+        _, (th1, th2, th6, th7) = _split_q(q)
+        shape = np.shape(th1)
+        chain = self._chain(th1, th2, th6, th7, NUMPY)
+        margins, discriminants = _margins(chain, np.real)
+        transmission = _transmission(chain, self.constants, NUMPY)
+        bc = {n: np.broadcast_to(a, shape) for n, a in margins.items()}
+        bd = {n: np.broadcast_to(a, shape) for n, a in discriminants.items()}
+        bt = tuple(np.broadcast_to(a, shape) for a in transmission)
+        return _apply_rules(
+            shape, _geometry_rules(np.broadcast_to(th2, shape), bc, bd) + _near_singular_rules(bt)
+        )
+
+    def actuator_length(self, q: object) -> np.ndarray:
+        """d0 = |P9 P11|, mm, ``(...)`` (loop 4)."""
+        _, (th1, th2, th6, th7) = _split_q(q)
+        chain = self._chain(th1, th2, th6, th7, NUMPY)
+        return _read_only(np.broadcast_to(chain.d0, np.shape(th1)))
+
+    def kinetostatics(self, q: object) -> _Kinetostatics:
+        """J, d0 and grad d0 (exact, complex step) with the geometry status (internal)."""
+        _, (th1, th2, th6, th7) = _split_q(q)
+        return _kinetostatics(self, th1, th2, th6, th7)
+
+    def contact_forces(self, q: object, f10: float = 1.0) -> ContactForces:
+        """Contact forces ``f = J^{-T} T^{-T} t`` with t = [f10, 0, 0, 0] (Eq 5), by virtual
+        work; see :func:`kinematics.spherical_finger.contact_forces`."""
+        f10 = as_finite_scalar("f10", f10)
+        q, (th1, th2, th6, th7) = _split_q(q)
+        der = _kinetostatics(self, th1, th2, th6, th7)
+        return _forces(q, der, f10)
+
+    def stability_map(
+        self,
+        theta2s: object,
+        theta6s: object,
+        f10: float = 1.0,
+        *,
+        theta1: float | None = None,
+        theta7: float | None = None,
+    ) -> StabilityMap:
+        """f over the grid theta2s x theta6s (theta1, theta7 at home unless given): Figure 11.
+
+        One vectorised evaluation over the grid (the 4R only over theta2s)."""
+        f10 = as_finite_scalar("f10", f10)
+        t2 = as_float_array("theta2s", theta2s, ())
+        t6 = as_float_array("theta6s", theta6s, ())
+        for name, grid in (("theta2s", t2), ("theta6s", t6)):
+            if grid.ndim != 1:
+                raise ValueError(f"{name} must be 1-D; got shape {grid.shape}")
+        th1 = self.home[0] if theta1 is None else as_finite_scalar("theta1", theta1)
+        th7 = self.home[3] if theta7 is None else as_finite_scalar("theta7", theta7)
+        der = _kinetostatics(self, np.array(th1), t2[:, None], t6[None, :], np.array(th7))
+        shape = (t2.size, t6.size)
+        q = np.stack(
+            np.broadcast_arrays(np.array(th1), t2[:, None], t6[None, :], np.array(th7)), axis=-1
+        )
+        forces = _forces(q.reshape(*shape, 4), der, f10)
+        return StabilityMap(
+            theta2s=_read_only(t2), theta6s=_read_only(t6), theta1=float(th1),
+            theta7=float(th7), f10=f10, forces=forces.f, status=forces.status, ok=forces.ok,
+            stable=_read_only(forces.stable), condition=forces.condition,
+        )  # fmt: skip
+
+
+@lru_cache(maxsize=256)
+def finger_model(params: SphericalFingerParams) -> FingerModel:
+    """The model of a design (built once, cached per design).
+
+    Raises:
+        TypeError: ``params`` is not a :class:`SphericalFingerParams`.
+    """
+    if not isinstance(params, SphericalFingerParams):
+        raise TypeError(f"params must be a SphericalFingerParams; got {type(params).__name__}")
+    assembly = home_assembly(params)
+    return FingerModel(
+        params=params, constants=assembly.constants, sigma_rssr=assembly.sigma_rssr,
+        sigma_five_bar=assembly.sigma_five_bar, home=_read_only(home_configuration(params)),
+    )  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry (vectorised, real)
+# --------------------------------------------------------------------------------------------
+
+
+def _transmission(chain: Chain, k: loops.FingerConstants, m) -> tuple[Any, Any, Any]:
+    """(dead centre, five-bar angle, RSSR angle), rad, of a real chain (frame F)."""
+    four, fingers, plane, rocker, lever = (
+        chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
+    )  # fmt: skip
+
+    def angle(axis: Vec, pivot: Vec, point: Vec, other: Vec) -> Any:
+        """Transmission angle at ``point`` (on a crank about ``axis`` through ``pivot``) of the
+        rod ``point -> other``: atan2(|rod . path|, |rod x path|), in [0, pi/2]."""
+        path = cross(axis, sub(point, pivot))
+        rod = sub(other, point)
+        c = cross(rod, path)
+        return m.atan2(abs(dot(rod, path)), m.sqrt(dot(c, c)))
+
+    def smaller(a: Any, b: Any) -> Any:
+        return np.minimum(a, b) if m is NUMPY else min(a, b)
+
+    v = plane.v
+    five = smaller(angle(v, k.p1, lever.p3, rocker.p4), angle(v, four.p6, rocker.p4, lever.p3))
+    rssr = smaller(
+        angle(v, four.p6, rocker.p7, fingers.p8),
+        angle(four.y_c, fingers.o7, fingers.p8, rocker.p7),
+    )
+    a, b = sub(lever.p9, k.p1), sub(chain.p11_f, k.p1)  # seen along the O1 axis (+y in F)
+    dead = m.atan2(abs(a[2] * b[0] - a[0] * b[2]), abs(a[0] * b[0] + a[2] * b[2]))
+    return dead, five, rssr
+
+
+def _geometry_rules(th2, margins: dict, discriminants: dict) -> list:
+    """The status rules of the geometry, first failing rule wins (see ``_REASONS``)."""
+    return [
+        (margins["mode"] < MODE_CHANGE_TOLERANCE, Status.SINGULAR, "mode"),
+        (_wrap(th2) > 0.0, Status.OUTSIDE_JOINT_LIMITS, "beyond"),
+        (discriminants["rssr"] < 0.0, Status.CANNOT_ASSEMBLE, "rssr"),
+        (discriminants["five_bar"] < 0.0, Status.CANNOT_ASSEMBLE, "five_bar"),
+        (margins["rssr"] < DEAD_POINT_TOLERANCE, Status.SINGULAR, "rssr_dead"),
+        (margins["five_bar"] < DEAD_POINT_TOLERANCE, Status.SINGULAR, "five_bar_dead"),
+        (margins["plane"] < PLANE_TOLERANCE, Status.SINGULAR, "plane"),
+    ]
+
+
+def _near_singular_rules(transmission) -> list:
+    """Rules of a regular pose whose transmission is close to singular (after every rule of an
+    exact singularity, so that a pose exactly at one is called singular)."""
+    dead, five, rssr = transmission
+    return [
+        (dead < ACTUATOR_DEAD_CENTRE_LIMIT, Status.NEAR_SINGULAR, "dead_centre"),
+        (five < TRANSMISSION_ANGLE_LIMIT, Status.NEAR_SINGULAR, "five_bar_angle"),
+        (rssr < TRANSMISSION_ANGLE_LIMIT, Status.NEAR_SINGULAR, "rssr_angle"),
+    ]
+
+
+def _margins(chain: Chain, re: Callable[[Any], Any]) -> tuple[dict, dict]:
+    four, plane, rocker, lever = chain.four_bar, chain.plane, chain.rocker, chain.lever
+    margins = {
+        "mode": abs(re(four.mode_margin)),
+        "plane": re(plane.plane_margin),
+        "rssr": root_margin(re(rocker.discriminant), re(rocker.r2)),
+        "five_bar": root_margin(re(lever.discriminant), re(lever.r2)),
+    }
+    discriminants = {"rssr": re(rocker.discriminant), "five_bar": re(lever.discriminant)}
+    return margins, discriminants
+
+
+def _frame(x, y, z, origin) -> np.ndarray:
+    """4x4 homogeneous frames (..., 4, 4) from axis columns and origin (all (..., 3))."""
+    x, y, z, origin = np.broadcast_arrays(x, y, z, origin)
+    top = np.stack([x, y, z, origin], axis=-1)
+    bottom = np.zeros((*top.shape[:-2], 1, 4))
+    bottom[..., 0, 3] = 1.0
+    return np.concatenate([top, bottom], axis=-2)
+
+
+def _unit_array(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
+    p, k = model.params, model.constants
+    shape = q.shape[:-1]
+    chain = model._chain(th1, th2, th6, th7, NUMPY)
+    four, fingers, plane, rocker, lever = (
+        chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
+    )  # fmt: skip
+    arr = loops.as_array
+
+    def base(vec: Vec) -> np.ndarray:
+        return arr(loops.to_base(vec, k, th1, NUMPY), shape)
+
+    def base_direction(vec: Vec) -> np.ndarray:
+        return arr(loops.direction_to_base(vec, k, th1, NUMPY), shape)
+
+    zero = (0.0, 0.0, 0.0)
+    o2 = loops.scale(k.radius, k.u2)
+    o5 = loops.scale(k.radius, k.u5)
+    p11_b = np.broadcast_to(np.array(k.p11), (*shape, 3))
+    p9_b = base(lever.p9)
+    named = {
+        "C": base(zero), "O1": base(k.p1), "O2": base(o2), "O3": base(four.o3),
+        "O4": base(four.o4), "O5": base(o5), "O6": base(four.p6), "O7": base(fingers.o7),
+        "P3": base(lever.p3), "P4": base(rocker.p4), "P7": base(rocker.p7),
+        "P8": base(fingers.p8), "P9": p9_b, "P10": 0.5 * (p9_b + p11_b), "P11": p11_b,
+        "S1": base(chain.s1), "S2": base(chain.s2), "S3": base(fingers.s3),
+        "S4": base(fingers.s4), "tip": base(fingers.tip),
+    }  # fmt: skip
+    named.update(P1=named["O1"], P2=named["O1"], P5=named["O6"], P6=named["O6"], V1=named["C"])
+    points = np.stack([named[name] for name in POINT_NAMES], axis=-2)
+
+    n1, n2 = loops.crank_normals(four, k)
+    normals = np.stack([base_direction(n) for n in (n1, n2, fingers.n_int, fingers.n_d)], axis=-2)
+    contact_points = points[..., [POINT_NAMES.index(n) for n in ("S1", "S2", "S3", "S4")], :]
+
+    # Link frames: axes in F (turned to B), origins from the base-frame points.
+    v = plane.v
+    crank1 = loops.crank_frame(k.u2, four.u3, k.alpha)
+    crank2 = loops.crank_frame(k.u5, four.u4, k.alpha)
+    rod = loops.unit(sub(fingers.p8, rocker.p7), NUMPY)
+    rod_y = loops.unit(sub(v, loops.scale(dot(v, rod), rod)), NUMPY)
+    coupler5 = loops.unit(sub(rocker.p4, lever.p3), NUMPY)
+    ex, ey, ez = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+    axes_f = {
+        "proximal": (ex, ey, ez),
+        "crank_1": crank1,
+        "crank_2": crank2,
+        "coupler": (four.x_c, four.y_c, four.z_c),
+        "intermediate": (fingers.n_int, four.y_c, fingers.e_int),
+        "distal": (fingers.n_d, four.y_c, fingers.e_d),
+        "cross_1": (cross(v, k.c_hat1), v, k.c_hat1),
+        "cross_6": (cross(v, four.z_c), v, four.z_c),
+        "lever": (lever.e3, v, cross(lever.e3, v)),
+        "five_bar_coupler": (coupler5, v, cross(coupler5, v)),
+        "rocker": (rocker.e7, v, cross(rocker.e7, v)),
+        "rssr_rod": (rod, rod_y, cross(rod, rod_y)),
+    }
+    origins = {
+        "proximal": "C", "crank_1": "C", "crank_2": "C", "coupler": "P6",
+        "intermediate": "O6", "distal": "O7", "cross_1": "P1", "cross_6": "P6",
+        "lever": "P2", "five_bar_coupler": "P3", "rocker": "P5", "rssr_rod": "P7",
+    }  # fmt: skip
+    frames = np.zeros((*shape, len(LINK_NAMES), 4, 4))
+    frames[..., 3, 3] = 1.0
+    act = _unit_array(named["P9"] - named["P11"])
+    act_y = _unit_array(np.array([0.0, 1.0, 0.0]) - act[..., 1:2] * act)
+    for index, name in enumerate(LINK_NAMES):
+        if name == "palm":
+            frames[..., index, :3, :3] = np.eye(3)
+        elif name == "actuator_cylinder":
+            frames[..., index, :, :] = _frame(act, act_y, np.cross(act, act_y), named["P11"])
+        elif name == "actuator_rod":
+            frames[..., index, :, :] = _frame(-act, act_y, np.cross(-act, act_y), named["P9"])
+        else:
+            for column, axis in enumerate(axes_f[name]):
+                frames[..., index, :3, column] = base_direction(axis)
+            frames[..., index, :3, 3] = named[origins[name]]
+
+    u4_r2 = (dot(four.u4, k.x2), dot(four.u4, k.y2), dot(four.u4, k.z2))
+    u4_r2 = arr(u4_r2, np.shape(th2))
+    c_hat6 = four.z_c
+    normal = cross(four.p6, k.p1)
+    angles = {
+        "theta3": _theta3_from_u4(np.asarray(th2), p.alpha, u4_r2),
+        "theta5": _theta5_from_u4(p.eta, u4_r2),
+        "psi1": np.arctan2(dot(cross(ey, v), k.c_hat1), dot(ey, v)),
+        "psi6": np.arctan2(dot(cross(four.y_c, v), c_hat6), dot(four.y_c, v)),
+        "v1": np.pi - np.arctan2(np.sqrt(dot(normal, normal)), dot(k.p1, four.p6)),
+        "psi2": np.arctan2(dot(lever.e3, plane.w1), dot(lever.e3, k.c_hat1)),
+        "psi5": np.arctan2(dot(rocker.e7, plane.w6), dot(rocker.e7, c_hat6)),
+    }
+    angles = {n: _read_only(np.broadcast_to(a, shape)) for n, a in angles.items()}
+
+    margins, discriminants = _margins(chain, np.real)
+    margins = {n: np.broadcast_to(a, shape) for n, a in margins.items()}
+    discriminants = {n: np.broadcast_to(a, shape) for n, a in discriminants.items()}
+    dead, five, rssr = (np.broadcast_to(a, shape) for a in _transmission(chain, k, NUMPY))
+    status, reason = _apply_rules(
+        shape, _geometry_rules(np.broadcast_to(th2, shape), margins, discriminants)
+        + _near_singular_rules((dead, five, rssr)),
+    )  # fmt: skip
+    d0 = np.broadcast_to(chain.d0, shape)
+    residuals = _residuals(points, frames, d0, p, k)
+    max_residual = np.max(np.stack(list(residuals.values()), axis=-1), axis=-1)
+    return FingerGeometry(
+        q=_read_only(q), points=_read_only(points), contact_points=_read_only(contact_points),
+        contact_directions=_read_only(normals), link_frames=_read_only(frames),
+        fingertip=_read_only(named["tip"]), d0=_read_only(d0), passive_angles=angles,
+        transmission=Transmission(_read_only(dead), _read_only(five), _read_only(rssr)),
+        loop_residuals={n: _read_only(v) for n, v in residuals.items()},
+        max_residual=_read_only(max_residual),
+        margins={n: _read_only(v) for n, v in margins.items()},
+        status=_read_only(status), reason=_read_only(np.asarray(reason).astype(str)),
+    )  # fmt: skip
+
+
+def _residuals(pts: np.ndarray, frames: np.ndarray, d0: np.ndarray, params, k) -> dict:
+    """Largest closure violation per loop, mm, recomputed from the named points."""
+    p = {name: pts[..., i, :] for i, name in enumerate(POINT_NAMES)}
+    proximal = frames[..., LINK_NAMES.index("proximal"), :3, :]
+    y_c = frames[..., LINK_NAMES.index("coupler"), :3, 1]
+    v = frames[..., LINK_NAMES.index("lever"), :3, 1]  # five-bar plane normal
+
+    def dist(a: str, b: str) -> np.ndarray:
+        return np.linalg.norm(p[a] - p[b], axis=-1)
+
+    def worst(*values: np.ndarray) -> np.ndarray:
+        return np.max(np.abs(np.stack(np.broadcast_arrays(*values), axis=-1)), axis=-1)
+
+    def plane_offset(name: str, origin: str, normal: np.ndarray) -> np.ndarray:
+        return np.sum((p[name] - p[origin]) * normal, axis=-1)
+
+    radius, rho = k.radius, k.half_eta_chord
+    sphere = worst(*(dist(n, "C") - radius for n in ("O2", "O3", "O4", "O5")))
+    spherical = worst(
+        dist("O2", "O3") - params.l1, dist("O4", "O5") - params.l1,
+        dist("O3", "O4") - 2.0 * rho, dist("O2", "O5") - 2.0 * rho,
+        dist("P6", "O3") - dist("P6", "O4"),
+    )  # fmt: skip
+    five_bar = worst(
+        dist("P2", "P3") - params.a1, dist("P3", "P4") - params.b1,
+        dist("P5", "P4") - params.c1, dist("P1", "P2"),
+        plane_offset("P3", "C", v), plane_offset("P4", "C", v),
+        plane_offset("P1", "C", v), plane_offset("P6", "C", v),
+    )  # fmt: skip
+    rssr = worst(
+        dist("P5", "P7") - params.a2, dist("P7", "P8") - params.b2,
+        dist("O7", "P8") - params.c2, plane_offset("P7", "C", v),
+        plane_offset("P8", "O6", y_c),
+    )  # fmt: skip
+    phalanges = worst(
+        dist("O6", "O7") - params.l2, dist("O7", "tip") - params.l3,
+        plane_offset("O7", "O6", y_c), plane_offset("tip", "O6", y_c),
+        dist("O6", "P5"), dist("O6", "P6"),
+    )  # fmt: skip
+    o1_axis = proximal[..., :, 1]
+    actuator = worst(
+        dist("O1", "P9") - params.a0, dist("O1", "P11") - params.c0, dist("P9", "P11") - d0,
+        plane_offset("P11", "O1", o1_axis), plane_offset("C", "O1", o1_axis),
+    )  # fmt: skip
+    joints = worst(
+        np.sum((p["O5"] - p["O2"]) * o1_axis, axis=-1) - 2.0 * rho,
+        dist("P1", "O1"), np.linalg.norm(0.5 * (p["O2"] + p["O5"]) - p["P1"], axis=-1),
+        np.linalg.norm(0.5 * (p["O3"] + p["O4"]) - p["P6"], axis=-1),
+    )  # fmt: skip
+    return {
+        "sphere": sphere, "spherical_4r": spherical, "five_bar": five_bar, "rssr": rssr,
+        "phalanges": phalanges, "actuator": actuator, "joints": joints,
+    }  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# Kinetostatics (complex step on the closed loops)
+# --------------------------------------------------------------------------------------------
+
+
+def _contacts(chain: Chain) -> tuple[Vec, Vec, Vec, Vec]:
+    return chain.s1, chain.s2, chain.fingers.s3, chain.fingers.s4
+
+
+def _kinetostatics(model: FingerModel, th1, th2, th6, th7) -> _Kinetostatics:
+    """J and grad d0 at broadcastable real joint angles (rad), exact (complex step).
+
+    J and d0 are invariant under the rigid turn about O1 that maps F to B, so everything is
+    computed in F; the theta1 column is analytic, dS_i/dtheta1 = e_y x (S_i - P1) and
+    dd0/dtheta1 = (P9 - P11) . (e_y x (P9 - P1)) / d0; the theta2, theta6, theta7 columns are the
+    imaginary parts of perturbed evaluations: for one pose, three evaluations with Python complex
+    numbers (the last two reuse the theta2-only loops of a real one); for a batch, one numpy
+    evaluation with a trailing axis of three perturbations, each loop on the smallest batch it
+    depends on.
+    """
+    k, h = model.constants, COMPLEX_STEP
+    if np.ndim(th1) == np.ndim(th2) == np.ndim(th6) == np.ndim(th7) == 0:
+        t1, t2, t6, t7 = float(th1), float(th2), float(th6), float(th7)
+        shared = loops.theta1_theta2_part(t1, t2, model.params, k, PYTHON)
+        chains = (  # theta1 and theta2 are not perturbed in the last two
+            model._chain(t1, t2 + 1j * h, t6, t7, PYTHON_COMPLEX),
+            model._chain(t1, t2, t6 + 1j * h, t7, PYTHON_COMPLEX, shared),
+            model._chain(t1, t2, t6, t7 + 1j * h, PYTHON_COMPLEX, shared),
+        )
+        real = _real_parts(chains[0], _real_part)
+        rows, grad = _jacobian_rows(
+            real, k, _imaginary_over_step, [_contacts(c) for c in chains],
+            [c.d0 for c in chains],
+        )  # fmt: skip
+        margins, discriminants = _margins(chains[0], _real_part)
+        transmission = Transmission(*(np.float64(a) for a in _transmission(real, k, PYTHON)))
+        status, reason = _apply_rules((), _geometry_rules(t2, margins, discriminants))
+        return _Kinetostatics(
+            np.array(rows), np.array(real.d0), np.array(grad), transmission, status, reason
+        )
+    pert = 1j * h * np.eye(3)
+    chain = model._chain(
+        np.asarray(th1, dtype=float)[..., None], np.asarray(th2, dtype=float)[..., None]
+        + pert[0], np.asarray(th6, dtype=float)[..., None] + pert[1],
+        np.asarray(th7, dtype=float)[..., None] + pert[2], NUMPY_COMPLEX,
+    )  # fmt: skip
+
+    def re(x: Any) -> Any:
+        return np.real(x[..., 0]) if np.ndim(x) else np.real(x)
+
+    real = _real_parts(chain, re)
+    rows, grad = _jacobian_rows(
+        real, k, lambda j, x: np.imag(x[..., j]) / h if np.ndim(x) else 0.0,
+        [_contacts(chain)] * 3, [chain.d0] * 3,
+    )  # fmt: skip
+    shape = np.broadcast_shapes(np.shape(th1), np.shape(th2), np.shape(th6), np.shape(th7))
+    jacobian = np.stack(
+        [np.stack([np.broadcast_to(e, shape) for e in row], axis=-1) for row in rows], axis=-2
+    )
+    gradient = np.stack([np.broadcast_to(g, shape) for g in grad], axis=-1)
+    margins, discriminants = _margins(chain, re)
+    margins = {n: np.broadcast_to(a, shape) for n, a in margins.items()}
+    discriminants = {n: np.broadcast_to(a, shape) for n, a in discriminants.items()}
+    transmission = tuple(np.broadcast_to(a, shape) for a in _transmission(real, k, NUMPY))
+    status, reason = _apply_rules(
+        shape, _geometry_rules(np.broadcast_to(th2, shape), margins, discriminants)
+    )
+    return _Kinetostatics(
+        jacobian, np.broadcast_to(real.d0, shape), gradient, Transmission(*transmission), status,
+        reason,
+    )  # fmt: skip
+
+
+def _real_part(x: complex) -> float:
+    return x.real
+
+
+def _imaginary_over_step(_j: int, x: complex) -> float:
+    return x.imag * _INVERSE_STEP
+
+
+_INVERSE_STEP = 1.0 / COMPLEX_STEP
+
+
+def _jacobian_rows(real: Chain, k: loops.FingerConstants, im, contacts, d0s):
+    """Rows of J and grad d0 from a real chain and the perturbed contacts and d0 (``im(j, x)``:
+    the derivative carried by ``x`` of perturbation j = theta2, theta6, theta7)."""
+    n1, n2 = loops.crank_normals(real.four_bar, k)
+    normals = (n1, n2, real.fingers.n_int, real.fingers.n_d)
+    p1 = k.p1
+    rows = []
+    for i, (n, s_real) in enumerate(zip(normals, _contacts(real), strict=True)):
+        rel = sub(s_real, p1)
+        row = [n[0] * rel[2] - n[2] * rel[0]]  # n . (e_y x (S - P1))
+        for j in range(3):
+            s = contacts[j][i]
+            row.append(n[0] * im(j, s[0]) + n[1] * im(j, s[1]) + n[2] * im(j, s[2]))
+        rows.append(row)
+    diff = sub(real.lever.p9, real.p11_f)
+    rel9 = sub(real.lever.p9, p1)
+    grad = [(diff[0] * rel9[2] - diff[2] * rel9[0]) / real.d0]
+    grad += [im(j, d0s[j]) for j in range(3)]
+    return rows, grad
+
+
+def _real_parts(chain: Chain, re) -> Chain:
+    """The real parts (values at q) of the chain pieces that J, grad d0 and the transmission
+    angles read, from a batch evaluation with a trailing perturbation axis."""
+
+    def vec(v: Vec) -> Vec:
+        return (re(v[0]), re(v[1]), re(v[2]))
+
+    four, fingers, plane, rocker, lever = (
+        chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
+    )  # fmt: skip
+    return Chain(
+        four_bar=loops.SphericalFourBar(
+            None, None, vec(four.u3), vec(four.u4), vec(four.p6), None, vec(four.y_c), None, None
+        ),
+        fingers=loops.Phalanges(
+            None, vec(fingers.n_int), None, vec(fingers.n_d), vec(fingers.o7), vec(fingers.p8),
+            vec(fingers.s3), vec(fingers.s4), None,
+        ),
+        plane=loops.FiveBarPlane(vec(plane.v), None, None, None),
+        rocker=loops.Rssr(None, vec(rocker.p7), vec(rocker.p4), None, None),
+        lever=loops.FiveBar(None, vec(lever.p3), vec(lever.p9), None, None),
+        s1=vec(chain.s1), s2=vec(chain.s2), p11_f=vec(chain.p11_f), d0=re(chain.d0),
+    )  # fmt: skip
+
+
+def _force_rules(finite, d0, condition, g1, transmission: Transmission, amplification) -> list:
+    """The status rules of the forces (after the geometry's): exact singularities first."""
+    return [
+        (np.logical_not(finite), Status.SINGULAR, "finite"),
+        (np.logical_not(d0 >= ACTUATOR_TOLERANCE), Status.SINGULAR, "actuator"),
+        (np.logical_not(condition <= CONDITION_LIMIT), Status.SINGULAR, "J"),
+        (np.abs(g1) < TRANSMISSION_TOLERANCE, Status.SINGULAR, "T"),
+        *_near_singular_rules(
+            (transmission.actuator_dead_centre, transmission.five_bar, transmission.rssr)
+        ),
+        (amplification > FORCE_AMPLIFICATION_LIMIT, Status.NEAR_SINGULAR, "amplification"),
+    ]
+
+
+def _forces(q: np.ndarray, der: _Kinetostatics, f10: float) -> ContactForces:
+    """Solve J^T f = tau at every pose, with the status of the forces."""
+    shape = der.jacobian.shape[:-2]
+    scale = abs(f10) if f10 != 0.0 else 1.0
+    if shape == ():  # one pose: the same steps with as few numpy calls as possible
+        jac, grad = der.jacobian, der.d0_gradient
+        finite = bool(np.isfinite(jac).all() and np.isfinite(grad).all())
+        if not finite:
+            jac, grad = np.eye(4), np.ones(4)
+        tau = -f10 * grad if finite else np.zeros(4)
+        singular_values = np.linalg.svd(jac, compute_uv=False)
+        smallest = float(singular_values[-1])
+        condition = float(singular_values[0]) / smallest if smallest > 0.0 else math.inf
+        solvable = finite and condition <= CONDITION_LIMIT
+        f = np.linalg.solve(jac.T, tau) if solvable else np.zeros(4)
+        amplification = float(np.abs(f).max()) / scale if solvable else math.inf
+        status, reason = _apply_rules(
+            (), _force_rules(finite, float(der.d0), condition, float(grad[0]), der.transmission,
+                             amplification), status=der.status, reason=der.reason,
+        )  # fmt: skip
+        if status.item() != Status.OK.value:
+            f = np.zeros(4)
+    else:
+        finite = np.all(np.isfinite(der.jacobian), axis=(-2, -1)) & np.all(
+            np.isfinite(der.d0_gradient), axis=-1
+        )
+        jac = np.where(finite[..., None, None], der.jacobian, np.eye(4))
+        grad = np.where(finite[..., None], der.d0_gradient, 1.0)
+        tau = np.where(finite[..., None], -f10 * der.d0_gradient, 0.0)
+        singular_values = np.linalg.svd(jac, compute_uv=False)
+        smallest = singular_values[..., -1]
+        condition = np.where(
+            smallest > 0.0, singular_values[..., 0] / np.where(smallest > 0, smallest, 1.0),
+            np.inf,
+        )  # fmt: skip
+        solvable = finite & (condition <= CONDITION_LIMIT)
+        safe_t = np.where(solvable[..., None, None], np.swapaxes(jac, -1, -2), np.eye(4))
+        f = np.linalg.solve(safe_t, np.where(solvable[..., None], tau, 0.0)[..., None])[..., 0]
+        amplification = np.where(solvable, np.max(np.abs(f), axis=-1) / scale, np.inf)
+        status, reason = _apply_rules(
+            shape, _force_rules(finite, der.d0, condition, grad[..., 0], der.transmission,
+                                amplification), status=der.status, reason=der.reason,
+        )  # fmt: skip
+        f = np.where((status == Status.OK.value)[..., None], f, 0.0)
+    return ContactForces(
+        q=_read_only(q), f10=f10, f=_read_only(f), jacobian=_read_only(der.jacobian),
+        tau=_read_only(tau), d0=_read_only(der.d0), d0_gradient=_read_only(der.d0_gradient),
+        condition=_read_only(condition), amplification=_read_only(amplification),
+        transmission=der.transmission, status=_read_only(status),
+        reason=_read_only(np.asarray(reason).astype(str)),
+    )  # fmt: skip
+
+
+def transmission_matrix_from_gradient(grad: np.ndarray) -> np.ndarray:
+    """T of Eq (52), corrected, from g = grad d0 ``(..., 4)`` mm/rad: ``(..., 4, 4)``.
+
+    ``T = [[-1/g1, -g2/g1, -g6/g1, -g7/g1], e2, e3, e4]`` so that ``T^{-T} [f10, 0, 0, 0]`` is
+    the virtual-work torque -f10 g; set to 0 where |g1| < :data:`TRANSMISSION_TOLERANCE`.
+    """
+    g1 = grad[..., 0]
+    regular = np.abs(g1) >= TRANSMISSION_TOLERANCE
+    safe = np.where(regular, g1, 1.0)
+    t = np.broadcast_to(np.eye(4), (*grad.shape[:-1], 4, 4)).copy()
+    first = np.concatenate([(-1.0 / safe)[..., None], -grad[..., 1:] / safe[..., None]], axis=-1)
+    t[..., 0, :] = np.where(regular[..., None], first, 0.0)
+    return t
+
+
+__all__ = [
+    "ACTUATOR_DEAD_CENTRE_LIMIT",
+    "ACTUATOR_TOLERANCE",
+    "COMPLEX_STEP",
+    "CONDITION_LIMIT",
+    "DEAD_POINT_TOLERANCE",
+    "FORCE_AMPLIFICATION_LIMIT",
+    "LINK_NAMES",
+    "LINK_POINTS",
+    "MODE_CHANGE_TOLERANCE",
+    "PLANE_TOLERANCE",
+    "POINT_NAMES",
+    "TRANSMISSION_ANGLE_LIMIT",
+    "TRANSMISSION_TOLERANCE",
+    "ContactForces",
+    "FingerGeometry",
+    "FingerModel",
+    "StabilityMap",
+    "Transmission",
+    "finger_model",
+    "lever_angle_for_printed_home",
+    "transmission_matrix_from_gradient",
+]
+
+
+def lever_angle_for_printed_home(params: SphericalFingerParams | None = None) -> float:
+    """The lever angle (rad) at which the model's home d0 is the printed chain's home d0.
+
+    With ``params``' geometry (its own ``lever_angle`` is ignored), P9 = P1 + a0 e9 with
+    e9 = cos(l) e3 + sin(l) (e3 x v) at home (e3 = P1 -> P3, v the five-bar normal), so
+    d0^2 = a0^2 + c0^2 - 2 a0 c0 (A cos l + B sin l) with A = e3 . u11, B = (e3 x v) . u11 and
+    u11 = P1 -> P11 (unit): two placements give the printed d0
+    (:func:`kinematics.spherical_finger_params.printed_home_actuator`), mirror images about the
+    line O1 P11. The one returned is where a pulling actuator closes the finger
+    (d(d0)/dtheta1 < 0), this project's sign convention; the other gives the same |f| with every
+    sign reversed (a pushing actuator).
+
+    Raises:
+        ValueError: the printed d0 cannot be reached with this design's a0, c0.
+    """
+    from dataclasses import replace
+
+    from kinematics.spherical_finger_params import printed_home_actuator
+
+    p = SphericalFingerParams() if params is None else params
+    target = printed_home_actuator(p)["d0"]
+    model = finger_model(p)
+    home = model.home
+    chain = model._chain(*(float(x) for x in home), PYTHON)
+    k = model.constants
+    e3 = chain.lever.e3
+    u11 = loops.unit(sub(chain.p11_f, k.p1), PYTHON)
+    a = dot(e3, u11)
+    b = dot(cross(e3, chain.plane.v), u11)
+    rhs = (p.a0**2 + p.c0**2 - target**2) / (2.0 * p.a0 * p.c0)
+    if not a * a + b * b >= rhs * rhs:
+        raise ValueError(
+            f"the printed home d0 = {target:.6g} mm cannot be reached with a0 = {p.a0}, c0 = {p.c0}"
+        )
+    for sigma in (1.0, -1.0):
+        cos_l, sin_l, _, _ = loops.solve_closure(a, b, rhs, sigma, PYTHON)
+        angle = math.atan2(sin_l, cos_l)
+        candidate = finger_model(replace(p, lever_angle=angle))
+        grad = candidate.kinetostatics(candidate.home).d0_gradient
+        if grad[0] < 0.0:
+            return angle
+    raise ValueError("no placement of P9 gives the printed d0 with a pulling, closing actuator")
