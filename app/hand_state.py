@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kinematics import hand as hand_model
+from kinematics import hand_ik
 from kinematics.spherical_finger import (
     AssemblyRange,
     ContactForces,
@@ -131,14 +132,14 @@ class HandView:
     design_data: DesignData
     geometry: FingerGeometry  # batch (3,)
     forces: ContactForces  # batch (3,)
-    target: hand_model.FingertipIKResult | None = None
+    target: hand_ik.FingertipIKResult | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
 def compute_hand_view(
     inputs: HandInputs,
     design_data: DesignData | None = None,
-    target: hand_model.FingertipIKResult | None = None,
+    target: hand_ik.FingertipIKResult | None = None,
 ) -> HandView:
     """Run the core on ``inputs`` (never raises for a pose that cannot be assembled)."""
     if design_data is None or design_data.design != inputs.design:

@@ -411,11 +411,22 @@ def _pair_distance(start: np.ndarray, end: np.ndarray, i: np.ndarray, j: np.ndar
     c = di[0] * r[0] + di[1] * r[1] + di[2] * r[2]
     f = dj[0] * r[0] + dj[1] * r[1] + dj[2] * r[2]
     rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    n = [
+        di[1] * dj[2] - di[2] * dj[1],
+        di[2] * dj[0] - di[0] * dj[2],
+        di[0] * dj[1] - di[1] * dj[0],
+    ]
+    nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2]
+    # (q0 - p0) x d2 = -r x dj
+    w = [
+        -(r[1] * dj[2] - r[2] * dj[1]),
+        -(r[2] * dj[0] - r[0] * dj[2]),
+        -(r[0] * dj[1] - r[1] * dj[0]),
+    ]
     tiny = np.finfo(float).tiny
-    denom = a * e - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.clip((b * f - c * e) / denom, 0.0, 1.0)
-        s[~((denom > 1e-12 * a * e) & (a > tiny))] = 0.0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = np.clip((w[0] * n[0] + w[1] * n[1] + w[2] * n[2]) / nn, 0.0, 1.0)
+        s[~((nn > 0.0) & (a > tiny) & (e > tiny))] = 0.0
         t = np.clip((b * s + f) / e, 0.0, 1.0)
         t[~(e > tiny)] = 0.0
         s = np.clip((t * b - c) / a, 0.0, 1.0)
@@ -529,7 +540,7 @@ def _read_only(array: np.ndarray) -> np.ndarray:
     return array
 
 
-_EVALUABLE = (Status.OK.value, Status.SINGULAR.value)
+_EVALUABLE = (Status.OK.value, Status.SINGULAR.value, Status.NEAR_SINGULAR.value)
 
 
 def _evaluate(

@@ -224,9 +224,11 @@ def segment_distance(p0: object, p1: object, q0: object, q1: object) -> np.ndarr
     The closest points p0 + s (p1 - p0), q0 + t (q1 - q0) minimise a convex quadratic over the
     unit square (s, t) in [0, 1]^2; the minimiser is found as in Ericson, *Real-Time Collision
     Detection* (2005), section 5.1.9: the unconstrained s of the two lines, clamped, then t for
-    that s, clamped, then s again for a clamped t. Degenerate segments (a point) and parallel
-    segments (the line system is singular: |d1 x d2|^2 <= 1e-12 |d1|^2 |d2|^2) take s = 0 first,
-    which is exact for them since any s on the overlap is a minimiser.
+    that s, clamped, then s again for that t. The lines' s is computed from the cross product
+    n = d1 x d2, s = ((q0 - p0) x d2) . n / |n|^2, whose relative error grows as eps / angle
+    (not eps / angle^2 as from the normal equations), so the distance stays exact to rounding
+    for nearly parallel segments too. A point or exactly parallel segments (n = 0) take s = 0
+    first, exact for them since any s on the overlap is a minimiser.
 
     Args:
         p0, p1, q0, q1: ``(..., 3)`` float, mm; broadcast against each other.
@@ -263,18 +265,19 @@ def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     f = _dot(d2, r)
     c = _dot(d1, r)
     b = _dot(d1, d2)
+    n = np.cross(d1, d2)
+    nn = _dot(n, n)
     tiny = np.finfo(float).tiny
-    denom = a * e - b * b
-    regular = (denom > 1e-12 * a * e) & (a > tiny)
-    has_q = e > tiny
     has_p = a > tiny
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # s of the two lines (0 for a point or parallel lines: any s of the overlap is optimal)
-        s = np.where(
-            regular, np.clip((b * f - c * e) / np.where(regular, denom, 1.0), 0.0, 1.0), 0.0
-        )
-        # the best t for that s, clamped; then the best s for that t (exact: Ericson's sequence,
-        # and a further exact coordinate step cannot increase the distance).
+    has_q = e > tiny
+    regular = (nn > 0.0) & has_p & has_q
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # s of the two lines' closest points, from the cross product (relative error ~eps/angle,
+        # not eps/angle^2 as from a e - b^2); 0 for a point or parallel lines
+        s_line = _dot(np.cross(-r, d2), n) / np.where(regular, nn, 1.0)
+        s = np.where(regular, np.clip(s_line, 0.0, 1.0), 0.0)
+        # the best t for that s, clamped; then the best s for that t (Ericson's sequence; a
+        # further exact coordinate step cannot increase the distance)
         t = np.where(has_q, np.clip((b * s + f) / np.where(has_q, e, 1.0), 0.0, 1.0), 0.0)
         s = np.where(has_p, np.clip((t * b - c) / np.where(has_p, a, 1.0), 0.0, 1.0), 0.0)
     gap = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)

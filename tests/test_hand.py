@@ -24,8 +24,8 @@ from kinematics.hand import (  # noqa: E402
     finger_centres,
     grasp_configuration,
     hand_pose,
-    solve_fingertip_ik,
 )
+from kinematics.hand_ik import solve_fingertip_ik  # noqa: E402
 from kinematics.interference import finger_interference, hand_interference  # noqa: E402
 from kinematics.spherical_finger import (  # noqa: E402
     LINK_NAMES,
@@ -34,7 +34,7 @@ from kinematics.spherical_finger import (  # noqa: E402
     finger_geometry,
     home_configuration,
 )
-from kinematics.spherical_finger_params import derive_constants  # noqa: E402
+from kinematics.spherical_finger_model import finger_model  # noqa: E402
 from kinematics.status import Status  # noqa: E402
 
 DEG = math.pi / 180.0
@@ -71,7 +71,7 @@ def test_fingertip_model_matches_the_engine() -> None:
     rng = np.random.default_rng(7)
     x = rng.uniform(LIMITS[1:, 0], LIMITS[1:, 1], size=(500, 3))
     design = PARAMS.finger
-    k = derive_constants(design)
+    k = finger_model(design)
     geometry = finger_geometry(np.column_stack([np.full(500, HOME[0]), x]), design)
     assert np.all(geometry.ok)
     assert np.max(np.abs(hand._tip(x, design, k) - geometry.fingertip)) < 1e-9
@@ -87,7 +87,7 @@ def test_fingertip_model_matches_the_engine() -> None:
 
 def test_fingertip_jacobian_matches_central_differences() -> None:
     design = PARAMS.finger
-    k = derive_constants(design)
+    k = finger_model(design)
     x = np.array([-95.0, 160.0, 120.0]) * DEG
     _, jac = hand._tip_and_jacobian(x, design, k)
     h = 1e-6
@@ -599,7 +599,8 @@ def test_every_joint_has_documented_stops_and_the_box_assembles() -> None:
     # the whole box assembles (validation checks a grid; here a finer random sample)
     rng = np.random.default_rng(21)
     q = rng.uniform(LIMITS[:, 0], LIMITS[:, 1], size=(4000, 4))
-    assert np.all(finger_geometry(q, PARAMS.finger).ok)
+    status = finger_geometry(q, PARAMS.finger).status
+    assert np.all((status == Status.OK.value) | (status == Status.NEAR_SINGULAR.value))
     # theta1's stops are validated like the others
     with pytest.raises(ValueError, match=r"theta1_flexion.*contain 0"):
         HandParams(theta1_flexion=(0.1, 1.0))

@@ -166,6 +166,29 @@ def test_nearly_parallel_segments_are_exact() -> None:
         assert float(segment_distance(p0, p1, q0, q1)) == pytest.approx(5.0, abs=1e-9)
 
 
+@SETTINGS
+@given(
+    point,
+    st.floats(-8.0, -1.0),
+    st.floats(0.05, 0.95),
+    st.floats(-3.0, 3.0),
+    st.floats(1.0, 60.0),
+)
+def test_segments_crossing_at_a_tiny_angle(centre, log_angle, where, height, length) -> None:
+    """Two segments crossing (height 0) or passing each other at a given height, at angles
+    down to 1e-8 rad, the crossing inside both: the distance is |height| to rounding (the
+    normal equations would lose it as eps / angle^2)."""
+    angle = 10.0**log_angle
+    u = np.array([1.0, 0.0, 0.0])
+    v = np.array([math.cos(angle), math.sin(angle), 0.0])
+    lift = np.array([0.0, 0.0, height])
+    p0, p1 = centre - where * length * u, centre + (1.0 - where) * length * u
+    q0 = centre + lift - (1.0 - where) * length * v
+    q1 = centre + lift + where * length * v
+    d = float(segment_distance(p0, p1, q0, q1))
+    assert d == pytest.approx(abs(height), abs=1e-9)
+
+
 def test_segment_distance_input_errors() -> None:
     good = np.zeros(3)
     with pytest.raises(ValueError, match=r"p0 must have shape \(\.\.\., 3\)"):

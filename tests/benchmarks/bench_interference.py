@@ -32,8 +32,8 @@ from kinematics.hand import (  # noqa: E402
     HandParams,
     grasp_configuration,
     hand_pose,
-    solve_fingertip_ik,
 )
+from kinematics.hand_ik import solve_fingertip_ik  # noqa: E402
 from kinematics.interference import (  # noqa: E402
     finger_interference,
     hand_interference,
