@@ -51,31 +51,56 @@ def _colour_limit(values: np.ndarray) -> float:
     return float(np.percentile(finite, 98)) if finite.size else 1.0
 
 
-def draw_force_map(ax, smap: StabilityMap, index: int, home: np.ndarray):
-    """Draw f_{index+1} of ``smap`` on matplotlib axes ``ax``: theta6 across, theta2 up (rad),
-    the f = 0 contour in black and the home pose marked; returns the image (for a colour bar).
-    Used for the docs' figures and by the app's stability map."""
+#: The colours of a force map, the same convention as the app's scene: green where f_i > 0 (the
+#: phalanx pushes on the object: it holds), red where f_i < 0 (contact would be lost: it ejects),
+#: white at 0. (RGB in [0, 1]; the scene's are app.colours.COLOUR_PUSHES / COLOUR_PULLS.)
+HOLDS_RGB = (40 / 255, 170 / 255, 70 / 255)
+EJECTS_RGB = (215 / 255, 45 / 255, 45 / 255)
+
+
+def force_colour_map():
+    """The red (ejects) - white - green (holds) matplotlib colour map of the force maps."""
     import matplotlib.colors as mcolors
 
+    return mcolors.LinearSegmentedColormap.from_list(
+        "ejects_holds", [EJECTS_RGB, (1.0, 1.0, 1.0), HOLDS_RGB]
+    )
+
+
+def draw_force_map(ax, smap: StabilityMap, index: int, home: np.ndarray, *, degrees=False):
+    """Draw f_{index+1} of ``smap`` on matplotlib axes ``ax``: theta6 across, theta2 up (rad, or
+    degrees with ``degrees=True``), red where f < 0 (ejects) and green where f > 0 (holds), the
+    f = 0 contour in black, poses that are not ok (near singular, cannot assemble) blank, and
+    the home pose marked; returns the image (for a colour bar). Used for the docs' figures and
+    by the app's stability map."""
+    import matplotlib.colors as mcolors
+
+    scale = 180.0 / math.pi if degrees else 1.0
+    unit = "deg" if degrees else "rad"
     values = np.where(smap.ok, smap.forces[..., index], np.nan)
     limit = _colour_limit(values)
     norm = mcolors.TwoSlopeNorm(vmin=-limit, vcenter=0.0, vmax=limit)
-    extent = (smap.theta6s[0], smap.theta6s[-1], smap.theta2s[0], smap.theta2s[-1])
+    t2, t6 = smap.theta2s * scale, smap.theta6s * scale
+    extent = (t6[0], t6[-1], t2[0], t2[-1])
     image = ax.imshow(
         values,
         origin="lower",
         extent=extent,
         aspect="auto",
-        cmap="RdBu_r",
+        cmap=force_colour_map(),
         norm=norm,
         interpolation="nearest",
     )
     if np.nanmin(values) < 0.0 < np.nanmax(values):
-        ax.contour(smap.theta6s, smap.theta2s, values, levels=[0.0], colors="k", linewidths=1.5)
-    ax.plot([home[2]], [home[1]], marker="o", color="k", markersize=5, linestyle="none")
-    ax.annotate("home", (home[2], home[1]), textcoords="offset points", xytext=(6, 4), fontsize=8)
-    ax.set_xlabel(r"$\theta_6$ [rad]")
-    ax.set_ylabel(r"$\theta_2$ [rad]")
+        ax.contour(t6, t2, values, levels=[0.0], colors="k", linewidths=1.5)
+    ax.plot([home[2] * scale], [home[1] * scale], marker="o", color="k", markersize=5,
+            linestyle="none")  # fmt: skip
+    ax.annotate(
+        "home", (home[2] * scale, home[1] * scale), textcoords="offset points", xytext=(6, 4),
+        fontsize=8,
+    )  # fmt: skip
+    ax.set_xlabel(rf"$\theta_6$ [{unit}]")
+    ax.set_ylabel(rf"$\theta_2$ [{unit}]")
     return image
 
 

@@ -363,7 +363,7 @@ def _read_only(array: np.ndarray) -> np.ndarray:
 def _coupler(th2: np.ndarray, finger: SphericalFingerParams, k) -> tuple[np.ndarray, ...]:
     """P6, x_c, y_c, z_c (each ``(..., 3)``) in the finger frame B at theta1 home.
 
-    The construction of :mod:`kinematics.spatial_point_model` steps 1-2 (its building blocks
+    The construction of :mod:`kinematics.spherical_finger_loops` (the 4R and the coupler; its blocks
     from :mod:`kinematics.spherical_4r`); analytic, so complex-step safe. y_c (O3 -> O4, the O6
     axis) is the normal of the finger plane, which passes through C (P6 . y_c = 0).
     """

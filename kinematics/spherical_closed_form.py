@@ -6,7 +6,7 @@ sub-loop is solved in closed form for its position (angles), and each velocity/t
 an analytic formula of that sub-loop (spherical instant-centre ratios, implicit derivatives of
 the RSSR closure, planar four-bar instant centres, the derivative of the loop-4 length), chained
 as the paper chains them. Nothing here differentiates the point model of
-:mod:`kinematics.spatial_point_model`; that is route (b), and ``tests/test_spherical_routes.py``
+:mod:`kinematics.spherical_finger_model`; that is route (b), and ``tests/test_spherical_routes.py``
 checks that both agree.
 
 Every equation is cited by its printed number. Where the printed form is wrong, the docstring of
@@ -15,7 +15,7 @@ show that each printed form, used as is, fails a check that the corrected one pa
 table is in ``kinematics/README.md``.
 
 Geometry and conventions (the same choices as the point model, read from
-``spatial_point_model.py``; lengths mm, angles rad, forces N):
+``spherical_finger_loops.py``; lengths mm, angles rad, forces N):
 
 * Everything is computed in the paper's frame R2 (origin C, z from O2 towards C, the ground link
   O2O5 in the (y, z) plane with O5 on +y). J and the torques are scalars (n . dS/dq), so the frame
