@@ -56,13 +56,13 @@ from types import MappingProxyType
 
 import numpy as np
 
+from kinematics import spherical_finger_loops as loops
 from kinematics._validation import (
     as_finite_scalar,
     as_float_array,
     require_in_range,
     require_positive,
 )
-from kinematics.spherical_4r import crank1_direction, parallelogram_u4
 from kinematics.spherical_finger import (
     LINK_NAMES,
     POINT_NAMES,
@@ -363,17 +363,15 @@ def _read_only(array: np.ndarray) -> np.ndarray:
 def _coupler(th2: np.ndarray, finger: SphericalFingerParams, k) -> tuple[np.ndarray, ...]:
     """P6, x_c, y_c, z_c (each ``(..., 3)``) in the finger frame B at theta1 home.
 
-    The construction of :mod:`kinematics.spherical_finger_loops` (the 4R and the coupler; its blocks
-    from :mod:`kinematics.spherical_4r`); analytic, so complex-step safe. y_c (O3 -> O4, the O6
-    axis) is the normal of the finger plane, which passes through C (P6 . y_c = 0).
+    The engine's own spherical 4R (:func:`kinematics.spherical_finger_loops.spherical_four_bar`,
+    analytic, so complex-step safe), at theta1 home (where F = B). y_c (O3 -> O4, the O6 axis) is
+    the normal of the finger plane, which passes through C (P6 . y_c = 0).
     """
-    u3 = crank1_direction(th2, finger.alpha) @ k.r2_in_f.T
-    u4 = parallelogram_u4(k.u2, u3, k.u5)
-    p6 = (0.5 * k.radius) * (u3 + u4)
-    y_c = (u4 - u3) * (k.radius / (2.0 * k.half_eta_chord))
-    z_c = -p6 / k.z1
-    x_c = np.cross(y_c, z_c)
-    return p6, x_c, y_c, z_c
+    th2 = np.asarray(th2)
+    maths = loops.NUMPY_COMPLEX if np.iscomplexobj(th2) else loops.NUMPY
+    four = loops.spherical_four_bar(th2, k.constants, maths)
+    shape = np.shape(th2)
+    return tuple(loops.as_array(v, shape) for v in (four.p6, four.x_c, four.y_c, four.z_c))
 
 
 def _tip(x: np.ndarray, finger: SphericalFingerParams, k) -> np.ndarray:
