@@ -354,6 +354,53 @@ class StabilityMap:
     condition: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class PointMotion:
+    """Named points and their exact Jacobians at one pose or a batch (frame B, mm, rad).
+
+    Attributes (``...`` = the batch shape of ``q[..., 0]``):
+        q: ``(..., 4)``.  names: the points, in order.
+        points: ``(..., n, 3)`` mm.
+        jacobians: ``(..., n, 3, 4)`` mm/rad, d point / d q_j (columns theta1, theta2, theta6,
+            theta7): the theta1 column is the turn about the O1 axis, e_y x (x - P1) (0 for the
+            palm point P11), the others complex-step derivatives of the closed loops.
+        d0: ``(...)`` mm.  d0_gradient: ``(..., 4)`` mm/rad.
+        status, reason: ``(...)`` the geometry's status (the rules of :class:`FingerGeometry`).
+    """
+
+    q: np.ndarray
+    names: tuple[str, ...]
+    points: np.ndarray
+    jacobians: np.ndarray
+    d0: np.ndarray
+    d0_gradient: np.ndarray
+    status: np.ndarray
+    reason: np.ndarray
+
+    def point(self, name: str) -> np.ndarray:
+        """``(..., 3)`` the named point."""
+        return self.points[..., self.names.index(name), :]
+
+    def jacobian(self, name: str) -> np.ndarray:
+        """``(..., 3, 4)`` its Jacobian."""
+        return self.jacobians[..., self.names.index(name), :, :]
+
+
+def _named_in_f(chain: Chain, k: loops.FingerConstants, name: str) -> Vec | None:
+    """The named point of a chain, in frame F (None for the palm-fixed P11, given in B)."""
+    zero = (0.0, 0.0, 0.0)
+    table = {
+        "C": zero, "V1": zero, "O1": k.p1, "P1": k.p1, "P2": k.p1,
+        "O2": loops.scale(k.radius, k.u2), "O5": loops.scale(k.radius, k.u5),
+        "O3": chain.four_bar.o3, "O4": chain.four_bar.o4,
+        "O6": chain.four_bar.p6, "P5": chain.four_bar.p6, "P6": chain.four_bar.p6,
+        "O7": chain.fingers.o7, "tip": chain.fingers.tip, "P8": chain.fingers.p8,
+        "S1": chain.s1, "S2": chain.s2, "S3": chain.fingers.s3, "S4": chain.fingers.s4,
+        "P7": chain.rocker.p7, "P4": chain.rocker.p4, "P3": chain.lever.p3, "P9": chain.lever.p9,
+    }  # fmt: skip
+    return table.get(name)
+
+
 # --------------------------------------------------------------------------------------------
 # The model
 # --------------------------------------------------------------------------------------------
@@ -467,6 +514,20 @@ class FingerModel:
         """J, d0 and grad d0 (exact, complex step) with the geometry status (internal)."""
         _, (th1, th2, th6, th7) = _split_q(q)
         return _kinetostatics(self, th1, th2, th6, th7)
+
+    def point_motion(self, q: object, names: tuple[str, ...] = POINT_NAMES) -> PointMotion:
+        """Positions and exact Jacobians of named points, with d0 and its gradient, at ``q``
+        (``(4,)``: the fast one-pose path of sequential solvers; or ``(..., 4)``).
+
+        Raises:
+            ValueError: a bad ``q``, or a name not in :data:`POINT_NAMES`.
+        """
+        names = tuple(names)
+        unknown = [n for n in names if n not in POINT_NAMES]
+        if unknown:
+            raise ValueError(f"names must be among {POINT_NAMES}; got {unknown}")
+        q, (th1, th2, th6, th7) = _split_q(q)
+        return _point_motion(self, q, th1, th2, th6, th7, names)
 
     def contact_forces(self, q: object, f10: float = 1.0) -> ContactForces:
         """Contact forces ``f = J^{-T} T^{-T} t`` with t = [f10, 0, 0, 0] (Eq 5), by virtual
@@ -798,15 +859,10 @@ def _kinetostatics(model: FingerModel, th1, th2, th6, th7) -> _Kinetostatics:
     evaluation with a trailing axis of three perturbations, each loop on the smallest batch it
     depends on.
     """
-    k, h = model.constants, COMPLEX_STEP
+    k = model.constants
     if np.ndim(th1) == np.ndim(th2) == np.ndim(th6) == np.ndim(th7) == 0:
-        t1, t2, t6, t7 = float(th1), float(th2), float(th6), float(th7)
-        shared = loops.theta1_theta2_part(t1, t2, model.params, k, PYTHON)
-        chains = (  # theta1 and theta2 are not perturbed in the last two
-            model._chain(t1, t2 + 1j * h, t6, t7, PYTHON_COMPLEX),
-            model._chain(t1, t2, t6 + 1j * h, t7, PYTHON_COMPLEX, shared),
-            model._chain(t1, t2, t6, t7 + 1j * h, PYTHON_COMPLEX, shared),
-        )
+        t2 = float(th2)
+        chains = _perturbed_chains_one(model, float(th1), t2, float(th6), float(th7))
         real = _real_parts(chains[0], _real_part)
         rows, grad = _jacobian_rows(
             real, k, _imaginary_over_step, [_contacts(c) for c in chains],
@@ -818,27 +874,17 @@ def _kinetostatics(model: FingerModel, th1, th2, th6, th7) -> _Kinetostatics:
         return _Kinetostatics(
             np.array(rows), np.array(real.d0), np.array(grad), transmission, status, reason
         )
-    pert = 1j * h * np.eye(3)
-    chain = model._chain(
-        np.asarray(th1, dtype=float)[..., None], np.asarray(th2, dtype=float)[..., None]
-        + pert[0], np.asarray(th6, dtype=float)[..., None] + pert[1],
-        np.asarray(th7, dtype=float)[..., None] + pert[2], NUMPY_COMPLEX,
-    )  # fmt: skip
-
-    def re(x: Any) -> Any:
-        return np.real(x[..., 0]) if np.ndim(x) else np.real(x)
-
-    real = _real_parts(chain, re)
+    chain = _perturbed_chain_batch(model, th1, th2, th6, th7)
+    real = _real_parts(chain, _batch_real)
     rows, grad = _jacobian_rows(
-        real, k, lambda j, x: np.imag(x[..., j]) / h if np.ndim(x) else 0.0,
-        [_contacts(chain)] * 3, [chain.d0] * 3,
-    )  # fmt: skip
+        real, k, _batch_imaginary, [_contacts(chain)] * 3, [chain.d0] * 3
+    )
     shape = np.broadcast_shapes(np.shape(th1), np.shape(th2), np.shape(th6), np.shape(th7))
     jacobian = np.stack(
         [np.stack([np.broadcast_to(e, shape) for e in row], axis=-1) for row in rows], axis=-2
     )
     gradient = np.stack([np.broadcast_to(g, shape) for g in grad], axis=-1)
-    margins, discriminants = _margins(chain, re)
+    margins, discriminants = _margins(chain, _batch_real)
     margins = {n: np.broadcast_to(a, shape) for n, a in margins.items()}
     discriminants = {n: np.broadcast_to(a, shape) for n, a in discriminants.items()}
     transmission = tuple(np.broadcast_to(a, shape) for a in _transmission(real, k, NUMPY))
@@ -860,6 +906,146 @@ def _imaginary_over_step(_j: int, x: complex) -> float:
 
 
 _INVERSE_STEP = 1.0 / COMPLEX_STEP
+
+
+def _perturbed_chains_one(model: FingerModel, t1: float, t2: float, t6: float, t7: float):
+    """Three evaluations with Python complex numbers, theta2, theta6, theta7 perturbed by i h
+    in turn (the last two reuse the theta1/theta2-only loops, evaluated once in real numbers)."""
+    k, h = model.constants, COMPLEX_STEP
+    shared = loops.theta1_theta2_part(t1, t2, model.params, k, PYTHON)
+    return (
+        model._chain(t1, t2 + 1j * h, t6, t7, PYTHON_COMPLEX),
+        model._chain(t1, t2, t6 + 1j * h, t7, PYTHON_COMPLEX, shared),
+        model._chain(t1, t2, t6, t7 + 1j * h, PYTHON_COMPLEX, shared),
+    )
+
+
+def _perturbed_chain_batch(model: FingerModel, th1, th2, th6, th7) -> Chain:
+    """One numpy evaluation with a trailing axis of three perturbations (theta2, theta6,
+    theta7), each loop on the smallest batch it depends on."""
+    pert = 1j * COMPLEX_STEP * np.eye(3)
+    return model._chain(
+        np.asarray(th1, dtype=float)[..., None], np.asarray(th2, dtype=float)[..., None]
+        + pert[0], np.asarray(th6, dtype=float)[..., None] + pert[1],
+        np.asarray(th7, dtype=float)[..., None] + pert[2], NUMPY_COMPLEX,
+    )  # fmt: skip
+
+
+def _batch_real(x: Any) -> Any:
+    return np.real(x[..., 0]) if np.ndim(x) else np.real(x)
+
+
+def _batch_imaginary(j: int, x: Any) -> Any:
+    return np.imag(x[..., j]) * _INVERSE_STEP if np.ndim(x) else 0.0
+
+
+def _point_motion_one(model: FingerModel, q, names) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """Points (n, 3) and Jacobians (n, 3, 4) at one pose, in Python numbers (the fast path)."""
+    k = model.constants
+    t1, t2, t6, t7 = (float(x) for x in q)
+    chains = _perturbed_chains_one(model, t1, t2, t6, t7)
+    delta = t1 - k.theta1_home
+    cd, sd = math.cos(delta), math.sin(delta)
+    p1x, p1y, p1z = k.p1
+    inv = _INVERSE_STEP
+    points, jacobians = [], []
+    for name in names:
+        if name == "P11":
+            points.append(k.p11)
+            jacobians.append(((0.0,) * 4,) * 3)
+            continue
+        source = "P9" if name == "P10" else name
+        vecs = [_named_in_f(chain, k, source) for chain in chains]
+        x, y, z = (c.real for c in vecs[0])
+        rx, rz = x - p1x, z - p1z
+        bx, bz = cd * rx + sd * rz, -sd * rx + cd * rz  # relative to P1, in B
+        rows = [[bz, 0.0, -bx], [], []]  # column theta1: e_y x (x - P1), per component row
+        cols = []
+        for j, vec in enumerate(vecs):
+            dx, dy, dz = (c.imag * inv for c in vec)
+            cols.append((cd * dx + sd * dz, dy, -sd * dx + cd * dz))
+        jac = tuple(
+            (rows[0][i], cols[0][i], cols[1][i], cols[2][i]) for i in range(3)
+        )
+        point = (bx + p1x, y, bz + p1z)
+        if name == "P10":
+            point = tuple(0.5 * (a + b) for a, b in zip(point, k.p11, strict=True))
+            jac = tuple(tuple(0.5 * v for v in row) for row in jac)
+        points.append(point)
+        jacobians.append(jac)
+    return np.array(points), np.array(jacobians), chains
+
+
+def _point_motion_batch(model: FingerModel, chains, shape, th1, names):
+    """Points (..., n, 3) and Jacobians (..., n, 3, 4) of a batch (numpy)."""
+    k = model.constants
+    re, im = _batch_real, _batch_imaginary
+    delta = np.asarray(th1, dtype=float) - k.theta1_home
+    cd, sd = np.cos(delta), np.sin(delta)
+    p1 = np.array(k.p1)
+
+    def turn(v: np.ndarray) -> np.ndarray:  # R_y(delta) applied to (..., 3)
+        x, y, z = v[..., 0], v[..., 1], v[..., 2]
+        return np.stack(np.broadcast_arrays(cd * x + sd * z, y, -sd * x + cd * z), axis=-1)
+
+    points, jacobians = [], []
+    for name in names:
+        if name in ("P11", "P10"):
+            fixed = np.broadcast_to(np.array(k.p11), (*shape, 3))
+            if name == "P11":
+                points.append(fixed)
+                jacobians.append(np.zeros((*shape, 3, 4)))
+                continue
+        source = "P9" if name == "P10" else name
+        value = _named_in_f(chains[0], k, source)
+        real = np.stack(np.broadcast_arrays(*(np.asarray(re(c), dtype=float) for c in value)), -1)
+        columns = []
+        for j in range(3):
+            vec = _named_in_f(chains[j], k, source)
+            columns.append(np.stack(np.broadcast_arrays(*(np.asarray(im(j, c)) for c in vec)), -1))
+        base = turn(np.broadcast_to(real, (*shape, 3)) - p1) + p1
+        rotated = [turn(np.broadcast_to(c, (*shape, 3))) for c in columns]
+        col1 = np.stack(np.broadcast_arrays(base[..., 2] - p1[2], 0.0 * base[..., 1],
+                                            -(base[..., 0] - p1[0])), -1)  # fmt: skip
+        jac = np.stack([col1, *rotated], axis=-1)
+        if name == "P10":
+            base, jac = 0.5 * (base + fixed), 0.5 * jac
+        points.append(base)
+        jacobians.append(jac)
+    return np.stack(points, axis=-2), np.stack(jacobians, axis=-3)
+
+
+def _point_motion(model: FingerModel, q, th1, th2, th6, th7, names) -> PointMotion:
+    k = model.constants
+    shape = q.shape[:-1]
+    one = shape == ()
+    if one:
+        point_array, jacobian_array, chains = _point_motion_one(model, q, names)
+        re, im = _real_part, _imaginary_over_step
+    else:
+        chains = (_perturbed_chain_batch(model, th1, th2, th6, th7),) * 3
+        re, im = _batch_real, _batch_imaginary
+        point_array, jacobian_array = _point_motion_batch(model, chains, shape, th1, names)
+    real = _real_parts(chains[0], re)
+    _, grad = _jacobian_rows(real, k, im, [_contacts(c) for c in chains], [c.d0 for c in chains])
+    margins, discriminants = _margins(chains[0], re)
+    transmission = _transmission(real, k, PYTHON if one else NUMPY)
+    if not one:
+        margins = {n: np.broadcast_to(a, shape) for n, a in margins.items()}
+        discriminants = {n: np.broadcast_to(a, shape) for n, a in discriminants.items()}
+        transmission = tuple(np.broadcast_to(a, shape) for a in transmission)
+    status, reason = _apply_rules(
+        shape,
+        _geometry_rules(float(th2) if one else np.broadcast_to(th2, shape), margins,
+                        discriminants) + _near_singular_rules(transmission),
+    )  # fmt: skip
+    gradient = np.stack([np.broadcast_to(g, shape) for g in grad], axis=-1)
+    return PointMotion(
+        q=_read_only(q), names=names, points=_read_only(point_array),
+        jacobians=_read_only(jacobian_array),
+        d0=_read_only(np.broadcast_to(real.d0, shape)), d0_gradient=_read_only(gradient),
+        status=_read_only(status), reason=_read_only(np.asarray(reason).astype(str)),
+    )  # fmt: skip
 
 
 def _jacobian_rows(real: Chain, k: loops.FingerConstants, im, contacts, d0s):
@@ -1007,6 +1193,7 @@ __all__ = [
     "ContactForces",
     "FingerGeometry",
     "FingerModel",
+    "PointMotion",
     "StabilityMap",
     "Transmission",
     "finger_model",

@@ -371,3 +371,31 @@ def test_p8_side_puts_p8_on_either_side_of_the_distal_phalanx() -> None:
         assert np.sign(np.dot(g.point("P8") - g.point("O7"), n4)) == sign
     with pytest.raises(ValueError, match="p8_side must be one of"):
         SphericalFingerParams(p8_side="left")
+
+
+# ------------------------------------------------------------ points and their Jacobians
+NAMES = ("C", "O2", "O3", "O4", "O5", "O6", "O7", "tip", "S1", "S3", "P8", "P9", "P10", "P11")
+
+
+@pytest.mark.parametrize("seed", [9, 10])
+def test_point_motion_matches_the_geometry_and_central_differences(seed: int) -> None:
+    q = _poses(4, seed=seed)
+    model = finger_model(P)
+    for pose in q:
+        motion = model.point_motion(pose, NAMES)
+        g = finger_geometry(pose)
+        for i, name in enumerate(NAMES):
+            np.testing.assert_allclose(motion.points[i], g.point(name), atol=1e-12)
+            for j in range(4):
+                fd = _central(lambda x, name=name: finger_geometry(x).point(name), pose, j)
+                np.testing.assert_allclose(motion.jacobians[i, :, j], fd, atol=1e-6)
+        assert float(motion.d0) == pytest.approx(float(actuator_length(pose)), abs=1e-12)
+        np.testing.assert_allclose(motion.d0_gradient, -actuator_torques(pose), atol=1e-12)
+    batch = model.point_motion(q, NAMES)
+    for i, pose in enumerate(q):
+        one = model.point_motion(pose, NAMES)
+        np.testing.assert_allclose(batch.points[i], one.points, atol=1e-12)
+        np.testing.assert_allclose(batch.jacobians[i], one.jacobians, atol=1e-10)
+        assert str(batch.status[i]) == str(one.status)
+    with pytest.raises(ValueError, match="names must be among"):
+        model.point_motion(HOME, ("Q9",))
