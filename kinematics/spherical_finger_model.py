@@ -876,9 +876,7 @@ def _kinetostatics(model: FingerModel, th1, th2, th6, th7) -> _Kinetostatics:
         )
     chain = _perturbed_chain_batch(model, th1, th2, th6, th7)
     real = _real_parts(chain, _batch_real)
-    rows, grad = _jacobian_rows(
-        real, k, _batch_imaginary, [_contacts(chain)] * 3, [chain.d0] * 3
-    )
+    rows, grad = _jacobian_rows(real, k, _batch_imaginary, [_contacts(chain)] * 3, [chain.d0] * 3)
     shape = np.broadcast_shapes(np.shape(th1), np.shape(th2), np.shape(th6), np.shape(th7))
     jacobian = np.stack(
         [np.stack([np.broadcast_to(e, shape) for e in row], axis=-1) for row in rows], axis=-2
@@ -946,7 +944,7 @@ def _point_motion_one(model: FingerModel, q, names) -> tuple[np.ndarray, np.ndar
     chains = _perturbed_chains_one(model, t1, t2, t6, t7)
     delta = t1 - k.theta1_home
     cd, sd = math.cos(delta), math.sin(delta)
-    p1x, p1y, p1z = k.p1
+    p1x, _, p1z = k.p1
     inv = _INVERSE_STEP
     points, jacobians = [], []
     for name in names:
@@ -959,14 +957,12 @@ def _point_motion_one(model: FingerModel, q, names) -> tuple[np.ndarray, np.ndar
         x, y, z = (c.real for c in vecs[0])
         rx, rz = x - p1x, z - p1z
         bx, bz = cd * rx + sd * rz, -sd * rx + cd * rz  # relative to P1, in B
-        rows = [[bz, 0.0, -bx], [], []]  # column theta1: e_y x (x - P1), per component row
+        turn1 = (bz, 0.0, -bx)  # column theta1: e_y x (x - P1)
         cols = []
-        for j, vec in enumerate(vecs):
+        for vec in vecs:
             dx, dy, dz = (c.imag * inv for c in vec)
             cols.append((cd * dx + sd * dz, dy, -sd * dx + cd * dz))
-        jac = tuple(
-            (rows[0][i], cols[0][i], cols[1][i], cols[2][i]) for i in range(3)
-        )
+        jac = tuple((turn1[i], cols[0][i], cols[1][i], cols[2][i]) for i in range(3))
         point = (bx + p1x, y, bz + p1z)
         if name == "P10":
             point = tuple(0.5 * (a + b) for a, b in zip(point, k.p11, strict=True))
