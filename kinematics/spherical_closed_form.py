@@ -9,10 +9,18 @@ as the paper chains them. Nothing here differentiates the point model of
 :mod:`kinematics.spatial_point_model`; that is route (b), and ``tests/test_spherical_routes.py``
 checks that both agree.
 
-Every equation is cited by its printed number. Where the printed form is wrong, the docstring of
-the function that implements it says **as printed**, **as implemented** and **why**; the tests
-show that each printed form, used as is, fails a check that the corrected one passes. The errata
-table is in ``kinematics/README.md``.
+Every equation is cited by its printed number. Where route (a) departs from the printed form,
+the docstring of the function that implements it says **as printed**, **as implemented**, **why**
+and the **kind** of the departure: a *printed error* (wrong in every convention), a *convention
+difference* (right in the paper's own senses, re-expressed in this module's), an *OCR garble*, or
+none (the printed form holds and is only rewritten). ``kinematics/paper_equations.py`` holds every
+printed form literally and ``tests/test_errata.py`` decides each kind; the errata tables are in
+``kinematics/README.md``.
+
+The senses used here are not the paper's: this module measures psi1 and psi6 from 0 at home
+(the paper: 180 deg and -180 deg) and its rocker angle psi5 about +V, the sense in which Eq 42
+holds with the project's dorsal P8. Several roots and signs below differ from the printed ones
+for that reason alone (README, "Reading the paper's conventions").
 
 Geometry and conventions (the same choices as the point model, read from
 ``spatial_point_model.py``; lengths mm, angles rad, forces N):
@@ -133,9 +141,11 @@ def eq13_theta3(theta2: np.ndarray, alpha: float, eta: float, *, other: bool = F
     Why: substituting u4 = -Rz(theta2) Rx(alpha) Rz(theta3) Rx(eta) z (Eq 11's chain) into the
     closure u4 . u5 = cos(alpha) gives, after division by sin(eta), exactly these A, B, C; the
     printed ones are McCarthy and Soh's output-angle equation at O5 (alpha and eta exchanged). The
-    printed selected root happens to coincide with theta3 on the parallelogram mode, but its
-    other root is not the anti-parallelogram mode; with the corrected A, B, C the other root
-    (``other=True``) is exactly the anti-parallelogram mode (tests show both).
+    printed selected root coincides with theta3 on the parallelogram mode (both signs of
+    theta2), and its other root is -theta3 of the anti-parallelogram mode; with the rewritten
+    A, B, C the other root (``other=True``) is +theta3 of that mode, which this route needs.
+    Kind: none, the printed equation holds for the root the paper uses
+    (``tests/test_errata.py::test_eq13_holds_as_printed_and_its_other_root_is_minus_the_anti_parallelogram``).
     """
     th2 = np.asarray(theta2, dtype=float)
     sa, ca, se, ce = np.sin(alpha), np.cos(alpha), np.sin(eta), np.cos(eta)
@@ -164,7 +174,9 @@ def _eq10_dtheta3(u2: np.ndarray, u3: np.ndarray, u4: np.ndarray, u5: np.ndarray
     the crank planes (Kennedy's theorem on the sphere); crossing with p' gives
     sin(rho') + dtheta3/dtheta2 sin(rho' - alpha) = 0. At home the parallelogram keeps the
     coupler "parallel" to the ground, dtheta3/dtheta2 = -1; the printed sign gives +1, which the
-    derivative of Eq 13's position contradicts (test).
+    derivative of Eq 13's position contradicts. Kind: printed error (theta2, theta3 are fixed by
+    Eqs 11 and 13, and the other sense of rho' gets the magnitude wrong;
+    ``tests/test_errata.py::test_eq10_printed_sign_fails_in_both_senses_of_rho_prime``).
     """
     n_c = _unit(np.cross(u2, u3))
     pole = np.cross(n_c, np.cross(u4, u5))
@@ -181,6 +193,7 @@ def _eq9_dtheta5(u2: np.ndarray, u3: np.ndarray, u4: np.ndarray, u5: np.ndarray)
     the crank axis pointing towards C (O5 -> C). Derivation: the relative angular velocity of the
     cranks, w5 u5 - w2 u2, passes through that intersection (Kennedy), so
     w5 sin(rho - eta) = w2 sin(rho). Correct as printed with these senses; +1 at home.
+    Kind: none (``tests/test_errata.py::test_eq09_holds_with_rho_from_o2_towards_o5``).
     """
     n_g = _unit(np.cross(u2, u5))
     pole = np.cross(n_g, np.cross(u3, u4))
@@ -196,6 +209,9 @@ def _to_printed_frame(v: np.ndarray) -> np.ndarray:
     The printed P6 of Eq 20 has x = P6 . z2 and y = P6 . y2 (checked term by term); its z is
     +P6 . x2, which makes the printed triad left-handed. We use the right-handed triad
     (z2, y2, -x2), i.e. the printed P6z with its sign flipped (see :func:`eq21_psi1`).
+    Kind: convention difference: the printed triad is the paper's frame for P6, in which Eq 21
+    gives the paper's psi1 = psi1 + pi (180 deg at home) that Eqs 22, 31 and loop 4 use; this
+    module measures psi1 from 0 at home instead.
     """
     return np.stack([v[..., 2], v[..., 1], -v[..., 0]], axis=-1)
 
@@ -207,6 +223,7 @@ def eq20_p6_unit(theta2: np.ndarray, theta3: np.ndarray, alpha: float, eta: floa
     As implemented: (cos(eta) + 1) in P6y; P6x as printed; P6z with the opposite sign to the
     printed one (the printed P6z is +P6 . x2, a left-handed triad with x, y).
     Why: P6/R = (u3 + u4)/2 term by term; with cos^2(eta) |P1P6| differs from l1 at home (test).
+    Kind: printed error for cos^2(eta); convention difference for P6z (:func:`_to_printed_frame`).
     Shape (..., 3).
     """
     sa, ca, se, ce = np.sin(alpha), np.cos(alpha), np.sin(eta), np.cos(eta)
@@ -243,6 +260,9 @@ def eq21_psi1(p6_unit: np.ndarray, eta: float) -> np.ndarray:
     P6y instead of P6 . a1 and so picks the wrong sign on a band next to home (test), and its
     sense is the opposite of the one used here (the printed branch makes psi1 < 0 when P6 leans
     to +O1; here psi1 > 0 then). The atan2 form needs no branch and no sin(v1).
+    Kind: printed error for the branch rule (on (home, home + 0.751 deg) the printed psi1 jumps);
+    with the printed P6z the printed form is psi1 + pi elsewhere, the paper's sense and origin
+    (convention difference).
     """
     s, c = np.sin(eta / 2.0), np.cos(eta / 2.0)
     return np.arctan2(s * p6_unit[..., 0] + c * p6_unit[..., 1], -p6_unit[..., 2])
@@ -257,7 +277,8 @@ def _eq26_28_dp6(theta2, theta3, dtheta3, p: SphericalFingerParams) -> np.ndarra
     Correct as printed (test: equal to route (b)'s dP6/dtheta2 in R2), but in R2 and in mm,
     whereas Eq 20's P6 is on the unit sphere in the frame (z2, y2, x2): Eqs 23-25 as printed
     combine the two. Here they are mapped to Eq 20's (corrected, right-handed) frame and divided
-    by R before Eqs 23-25 use them (see :func:`_to_printed_frame`).
+    by R before Eqs 23-25 use them (see :func:`_to_printed_frame`). Kind: none for Eqs 26-28
+    themselves; the printed error is their combination in Eqs 23-25.
     """
     z1 = p.l1 * np.cos(p.eta / 2.0) / (2.0 * np.sin(p.alpha / 2.0))
     s2, c2, s3, c3 = np.sin(theta2), np.cos(theta2), np.sin(theta3), np.cos(theta3)
@@ -277,6 +298,7 @@ def _eq23_dv1(dp6_unit: np.ndarray, v1: np.ndarray, eta: float) -> np.ndarray:
     As implemented: -x' / sin(v1).
     Why: v1 = acos(x) (Eq 20), so dv1 = -dx / sqrt(1 - x^2) = -dx / sin(v1); asin is not the
     derivative of acos (the printed form agrees only where x' = 0, e.g. at home; test).
+    Kind: printed error.
     """
     c, s = np.cos(eta / 2.0), np.sin(eta / 2.0)
     return -((dp6_unit[..., 0] * c - dp6_unit[..., 1] * s) / c) / np.sin(v1)
@@ -293,6 +315,8 @@ def _eq24_25_dpsi1(p6_unit: np.ndarray, dp6_unit: np.ndarray, eta: float) -> np.
     (at home: the true |dpsi1/dtheta2| there is cos(eta/2)), and its leading signs are swapped
     relative to Eq 21's branches. X^2 + Y^2 = (z1 sin(v1) / R)^2 > 0 away from the plane
     singularity, so the atan2 form is regular everywhere the five-bar plane exists.
+    Kind: printed error (the printed form is minus the derivative of the printed Eq 21, in every
+    convention, and 0/0 at home; its Gamma1/Theta2 = Gamma6/Theta2 contradicts Eq 22).
     """
     s, c = np.sin(eta / 2.0), np.cos(eta / 2.0)
     y = s * p6_unit[..., 0] + c * p6_unit[..., 1]
@@ -353,12 +377,14 @@ def eq31_psi5(d, e, f, sign: float) -> np.ndarray:
     As printed: sign = -1. As implemented: sign = the root of the design's RSSR assembly mode
     (:func:`assembly_signs`): +1 for Table 1 with the open RSSR (the point model's default
     ``rssr_assembly``), -1 for the crossed one.
-    Why: with psi6 measured from the coupler's O3 -> O4 direction (so psi6 = 0 at home, the
-    reading in which Eq 22 and the five-bar hold), the printed -acos root puts P7 on the other
-    side of the intermediate phalanx (the crossed mode); the printed root is the open mode only if
-    psi6 is measured from O4 -> O3 (cos(psi6) = -1 at home), which no other equation supports.
-    psi5 here is the rocker's angle at P6 from P6 -> C, in the sense opposite to the model's
-    (the printed d, e, f satisfy d cos(psi5) + e sin(psi5) = f with that sense).
+    Why: with psi6 measured from the coupler's O3 -> O4 direction (psi6 = 0 at home, this
+    module's origin), the printed -acos root puts P7 on the other side of the intermediate
+    phalanx (the crossed mode). The paper's psi6 is -180 deg at home (Eq 21 with its printed P6
+    gives psi1 = 180 deg, Eq 22 psi6 = -psi1), and with it the printed root is the open RSSR at
+    every pose, returning the model's rocker angle. psi5 here is the rocker's angle at P6 from
+    P6 -> C in the sense opposite to the model's (the sense in which Eq 42 holds with the dorsal
+    P8). Kind: convention difference
+    (``tests/test_errata.py::test_eq31_30_33_34_hold_in_the_papers_senses``).
     """
     return _acos_root(d, e, f, sign)
 
@@ -367,7 +393,7 @@ def _eq30_dpsi5_dtheta7(t, c5, s5):
     """Eq (30), as printed: Gamma5/Theta7 = dpsi5/dtheta7, shape (...,).
 
     (d' cos psi5 + e' sin psi5 - f') / (d sin psi5 - e cos psi5): the implicit derivative
-    dpsi5/dtheta7 of d cos(psi5) + e sin(psi5) = f (primes: d/dtheta7).
+    dpsi5/dtheta7 of d cos(psi5) + e sin(psi5) = f (primes: d/dtheta7). Kind: none.
     """
     return (t["d7"] * c5 + t["e7"] * s5 - t["f7"]) / (t["d"] * s5 - t["e"] * c5)
 
@@ -382,7 +408,10 @@ def _eq35_dpsi5_dtheta6(t, c5, s5):
     and d', e' are their theta6-derivatives, so the implicit derivative of
     d cos psi5 + e sin psi5 = f (f independent of theta6) has no leading minus. At home the RSSR
     turns rigidly with theta6: the corrected form gives exactly +1, the printed form -1, and the
-    point model's dpsi5/dtheta6 is +1 in this sense (test).
+    point model's dpsi5/dtheta6 is +1 in this sense (test). Kind: printed error: in the paper's
+    own senses (readings A and B) the printed value is +1 at home and the rate -1; the printed
+    form is minus the implicit derivative of Eq 31 at every pose, whatever the senses
+    (``tests/test_errata.py::test_eq35_is_minus_the_derivative_of_eq31_in_every_reading``).
     """
     return (t["d6"] * c5 + t["e6"] * s5) / (t["d"] * s5 - t["e"] * c5)
 
@@ -399,7 +428,9 @@ def _eq39_dpsi5_dpsi6(t, sign: float, a2: float):
     Why: (39) is the derivative of psi5 = atan2(e, d) + sign acos(f / sqrt(d^2 + e^2)) with
     respect to psi6, in which only e depends on psi6; (37) and (38) are the two in-plane
     components of P6 -> P8 (Eq 38 as printed makes d = e at psi6 = 0 and does not reproduce
-    Eq 31's d; test).
+    Eq 31's d; test). Kind: Eq 38 a printed error (a copy of Eq 37); Eq 39 itself a convention
+    difference: with the paper's psi6 (-180 deg at home) and Eq 38 corrected, the printed form,
+    whose d' is its e, holds as printed.
     """
     d = 2 * t["z_p6p8"] * a2  # equal to Eq 31's d (test)
     e = 2 * a2 * t["l2pp"] * np.cos(t["psi6"])  # equal to Eq 31's e
@@ -426,9 +457,11 @@ def eq43_psi4(psi5p, c1, l1p, p: SphericalFingerParams, sign: float) -> np.ndarr
     P4 on the other side of P2P5).
     Why: in-plane angles are measured here in the sense in which Eqs 42, 50 and loop 4's d0 hold
     as printed; in that sense the printed -acos root is the crossed five-bar (P3 and P4 on
-    opposite sides of P2P5). The printed root is the open mode in the mirrored sense, in which
-    Eqs 42 and 50 would change sign instead. Evidence (test): with -acos, Gamma2/Gamma5 at home is
-    not the planar four-bar's 0.3208 and P3 lands on the other side of P2P5.
+    opposite sides of P2P5). Evidence (test): with -acos, Gamma2/Gamma5 at home is not the planar
+    four-bar's 0.3208 and P3 lands on the other side of P2P5. Kind: convention difference: in the
+    paper's reading B (P8 on the palmar side, the mirror image of this transmission) Eqs 42-44,
+    47 and 50-51 hold as printed with the printed roots, which are then the open five-bar's
+    (``tests/test_errata.py::test_eq40_41_hold_and_eq42_to_44_50_51_hold_in_reading_b_only``).
     """
     a = 2 * p.b1 * c1 - 2 * p.b1 * l1p * np.cos(psi5p)
     b = 2 * p.b1 * l1p * np.sin(psi5p)
@@ -445,6 +478,8 @@ def _eq44_ratio(psi4, psi5p, c1, l1p):
     corrected (psi1' -> v1', the angle of Eq 46; psi1' is defined nowhere). The ratio is
     evaluated as c1 sin(psi4) / (c1 sin(psi4) - l1' sin(psi4 + psi5')), algebraically the same
     and still finite where the coupler is parallel to the ground (h infinite, ratio 1).
+    Kind: none for Eq 44 (the four-bar's own ratio dpsi2'/dpsi5'; the chain multiplies it by
+    dpsi5'/dpsi5 = -1 of Eq 42); OCR garble for Eq 48's psi1' (nu'1).
     Returns (h in mm, ratio), shapes (...,).
     """
     num = c1 * np.sin(psi4)
@@ -463,7 +498,9 @@ def eq51_psi2_prime(psi5p, l1p, p: SphericalFingerParams, sign: float) -> np.nda
     Why: psi2' is the angle at P2 from P2 -> P5 to P2 -> P3; |P3 P4| = b1 with P5 at distance l1'
     (Eq 41) gives (-A) cos(psi2') + (-B) sin(psi2') = C. atan(B/A) equals atan2(-B, -A) only
     while A < 0 (true here, l1' > c1), and atan2(B, A) is off by pi; the ground length is
-    |P2 P5| = l1' (Eq 41), which equals l1 only at home (test).
+    |P2 P5| = l1' (Eq 41), which equals l1 only at home (test). Kind: printed error for l1;
+    none for atan (A < 0 at every pose of Table 1, so the printed atan(B/A) is right); the root
+    as for :func:`eq43_psi4` (convention difference).
     """
     a = 2 * p.a1 * p.c1 * np.cos(psi5p) - 2 * p.a1 * l1p
     b = 2 * p.a1 * p.c1 * np.sin(psi5p)
@@ -481,6 +518,8 @@ def _loop4(theta1, psi1, psi2, p: SphericalFingerParams):
     default), and F10/Gamma2 = d(d0)/d(psi2) = -(printed), F10/Theta1 and F10/Gamma1 as printed.
     Why: the three ratios are the partial derivatives of d0; the printed F10/Gamma2 has the sign
     of -d(d0)/d(psi2), opposite to the other two (a finite difference of d0 shows it; test).
+    Kind: printed error for F10/Gamma2; d0 itself is a convention difference: it holds as
+    printed with the paper's psi1 (= psi1 + pi here) and psi2 measured the other way.
     """
     ps = psi2 + p.lever_angle - np.pi
     a0c0 = p.a0 * p.c0
@@ -503,7 +542,8 @@ def _eq11_12_14_15_phalanges(kf, theta6, theta7, p: SphericalFingerParams):
     when the finger is straight; the relative turn of the distal phalanx is theta7 - (pi - delta7).
     With Rot_y(theta7) the distal phalanx is at 90 deg to the intermediate one at home, and
     Theta6/f4 would not be Eq 8's k4 - l2 cos(delta7 + theta7) (test). n3, n4 are the x axes
-    (the [1 0 0 0] of Eqs 14-15).
+    (the [1 0 0 0] of Eqs 14-15). Kind: printed error (Eqs 12, 15; they fail in both readings);
+    Eqs 11, 14 hold.
     """
     phi7 = theta7 + p.delta7 - np.pi
     k6 = kf @ _ry(theta6)
@@ -525,7 +565,7 @@ def _eq19_crank_contacts(u2, u3, u4, u5, radius, p: SphericalFingerParams):
     Why: k_i are distances from the joint (Table 1: l1/2, the chord midpoints); Eq 9's
     Theta2/f1 = k1 sin(m1) cos(alpha/2) holds only with S1 on the chord (on the bisector it would
     be sin(alpha/2), 9 % apart). Evidence in the tests: Eq 9 is reproduced by route (b) with the
-    chord placement.
+    chord placement. Kind: printed error (no reading of theta2 or of R1 makes Eq 19's S1 fit).
     """
     o2, o3, o4, o5 = radius * u2, radius * u3, radius * u4, radius * u5
     return o2 + (p.k1 / p.l1) * (o3 - o2), o5 + (p.k2 / p.l1) * (o4 - o5)
@@ -545,6 +585,7 @@ def _eq6_crank_normals(theta2, u4, u4_home, u5, n3_home, theta2_home, alpha):
     m2: in R1 it is a unit vector with no y part at 175 deg from f3 (nearly opposite, 5 deg off;
     test). The reading notes attribute it to theta2 measured from the other half-plane. The
     body-fixed crank normals make exactly the angles +-m1 of Eq 6 with the crank planes (test).
+    Kind: printed error (Eq 19's f1, f2; Eq 6 holds).
     """
     n1 = (_rz(theta2 - theta2_home) @ n3_home[:, None])[..., 0]
 
@@ -564,8 +605,9 @@ def _eq18_19_theta1_column(normals, points, a1, p1):
     n_i about the O1 axis a1 (= R1's y), through P1.
     Why: theta1 turns the finger right-handedly about a1 and is positive closing; a contact force
     then opposes closing with a positive lever arm (J[0, 0] = k1 at home, as the planar
-    finger's k1). The printed order is the moment about -a1 (it gives -k1 at home; test) — or R1's
-    x is reversed, whose definition is garbled in the text.
+    finger's k1). The printed order is the moment about -a1 (it gives -k1 at home; test). R1's
+    definition is garbled in the OCR, but its legible part, R1x = R2x, makes R1 right-handed (R2
+    being the frame of Eqs 2, 11, 13). Kind: printed error.
     """
     return _dot(normals, np.cross(a1, points - p1))
 
@@ -576,6 +618,7 @@ def _eq9_crank_ratios(dtheta5, m1, m2, p: SphericalFingerParams):
 
     Holds at every pose: S1 and n1 are fixed to crank 1, so n1 . (z2 x S1) is constant; with S1 on
     the chord, z2 x S1 = -k1 cos(alpha/2) x1 (x1 the crank-plane normal) and n1 . x1 = -sin(m1).
+    Kind: none.
     """
     j11 = p.k1 * np.sin(m1) * np.cos(p.alpha / 2.0)
     j21 = dtheta5 * p.k2 * np.sin(m2) * np.cos(p.alpha / 2.0)
@@ -608,6 +651,8 @@ def _eq22_psi6(psi1):
     v = unit(P6 x P1) <-> -v; hence psi6(theta2) = psi1(theta2) identically. The printed Eq 22
     contradicts Eqs 24-25's Gamma1/Theta2 = Gamma6/Theta2 (both cannot hold unless the rate is
     0); with psi6 = psi1 Eqs 24-25's equality holds (test: route (b)'s psi6 equals psi1).
+    Kind: convention difference: with the paper's psi1 (180 deg at home) and psi6 (-180 deg) Eq
+    22 holds as printed; it is the equality in Eqs 24-25 that no convention reconciles with it.
     """
     return psi1
 
@@ -832,7 +877,10 @@ def _eq46_v1_prime(v1, gam, c1p, z1, p: SphericalFingerParams):
     Why: the printed minus assumes P4 inside the angle P1 C P6; with the open RSSR the rocker
     points to the far side of C P6 (psi5 > 0 at home), so the angle P6 C P4 must be added: at home
     the printed form gives 78.3 deg instead of 105.5 deg, and Gamma2/N1 then disagrees with
-    route (b) (test). The atan2 form needs no side rule.
+    route (b) (test). The atan2 form needs no side rule. Kind: convention difference: with P8 on
+    the palmar side (the paper's reading B) P4 lies inside the angle P1 C P6 and the printed
+    form is exact. (Eq 45's cos(psi6), replaced in :func:`_chain_body` by the rocker angle, is a
+    printed error.)
     """
     del c1p
     ang6 = np.pi - v1
@@ -850,7 +898,8 @@ def _eq52_transmission(dd0: np.ndarray) -> np.ndarray:
     g = (F10/Theta1, F10/Theta2, F10/Theta6, F10/Theta7) are the chained derivatives of d0.
     Why: Eq 5 needs T^{-T} t = tau with t = [f10, 0, 0, 0] and tau_j = -f10 g_j (virtual work);
     with rows 2-4 = identity that fixes the first row to the above. The printed layout gives the
-    right torques only if |g0| = 1 mm/rad (test).
+    torques -f10 (1, g1, g2, g3)/g0, right only where g0 = +1 mm/rad (test). Kind: OCR garble
+    for the row's layout (five entries for four columns), printed error for T[0, j] = -F10/Theta_j.
     """
     g0 = dd0[..., 0]
     t = np.zeros((*dd0.shape[:-1], 4, 4))

@@ -338,8 +338,8 @@ def test_eq11_14_16_hold_in_reading_a_eq12_15_fail_in_both() -> None:
 def test_eq13_holds_as_printed_and_its_other_root_is_minus_the_anti_parallelogram() -> None:
     """The printed selected root is theta3 of the working mode on both sides of theta2 = 0; the
     other root (never used by the paper) is -theta3 of the anti-parallelogram mode, so its
-    distance to it is 2 |theta3_anti| wrapped: 180 deg at theta3_anti = -90 deg (theta2 about
-    -47.6 deg), below 80 deg only for theta2 below about -99.8 deg (the notes' "up to 80")."""
+    distance to it is 2 |theta3_anti| wrapped: 180 deg at theta3_anti = -90 deg (theta2 =
+    -46.67 deg), above 80 deg for theta2 in (-99.70, -17.85) deg only (the notes' "up to 80")."""
     t2 = np.concatenate(
         [np.linspace(-math.pi + 1e-3, -1e-3, 4000), np.linspace(1e-3, math.pi - 1e-3, 4000)]
     )
@@ -350,8 +350,9 @@ def test_eq13_holds_as_printed_and_its_other_root_is_minus_the_anti_parallelogra
     gap = np.degrees(np.abs(_wrap(other - r.theta3_other)))
     working = t2 < 0
     assert gap[working].max() > 179.0
-    assert gap[working & (t2 < math.radians(-99.8))].max() < 80.0
-    assert gap[working & (t2 < math.radians(-99.0))].max() > 80.0
+    outside = working & ((t2 < math.radians(-99.71)) | (t2 > math.radians(-17.84)))
+    assert gap[outside].max() < 80.0
+    assert gap[working & (t2 < math.radians(-99.6))].max() > 80.0
 
 
 def test_eq18_printed_order_is_minus_j_in_the_r1_of_the_text() -> None:
