@@ -39,6 +39,9 @@ from kinematics.status import Status  # noqa: E402
 
 P = SphericalFingerParams()
 HOME = home_configuration(P)
+#: the actuator placement of the printed loop-4 length (lever_angle = pi), pinned where a test
+#: evaluates that formula: the default placement is a design choice that may change.
+P_PI = SphericalFingerParams(lever_angle=math.pi)
 DEG = math.pi / 180.0
 ALPHA, ETA = 85.0 * DEG, 40.0 * DEG
 
@@ -56,6 +59,17 @@ def _central_difference(function, q: np.ndarray, step: float = 1e-6) -> np.ndarr
         qm[..., j] -= step
         columns.append((function(qp) - function(qm)) / (2.0 * step))
     return np.stack(columns, axis=-1)
+
+
+def _richardson(function, q: np.ndarray, step: float = 1e-5) -> np.ndarray:
+    """Central differences at step and step/2, Richardson-extrapolated (error O(step^4)).
+
+    For the actuator length, plain central differences lose accuracy where d0 curves sharply
+    (measured: relative error up to 9e-7 at h = 1e-6 over 2e4 poses); this reaches 1e-7.
+    """
+    coarse = _central_difference(function, q, step)
+    fine = _central_difference(function, q, step / 2.0)
+    return (4.0 * fine - coarse) / 3.0
 
 
 def _random_ok_poses(count: int, seed: int = 7) -> np.ndarray:
@@ -76,18 +90,11 @@ def _random_ok_poses(count: int, seed: int = 7) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-def test_home_angles_equal_the_closed_forms_of_the_notes() -> None:
+def test_home_angles_match_the_decimals_of_the_notes() -> None:
+    """The notes' home values (3 decimals). (The notes' closed forms are the code's own
+    formulas, so comparing with them would prove nothing: the printed Eqs 1, 2, 3, 6 below and
+    the geometry in test_home_geometry_matches_the_notes are the independent checks.)"""
     h = home_angles(P)
-    theta1 = math.asin(math.sin(ALPHA / 2) / math.cos(ETA / 2))
-    theta2 = -math.acos(-math.tan(ALPHA / 2) * math.tan(ETA / 2))
-    m1 = math.asin(math.sin(ETA / 2) / math.cos(ALPHA / 2))
-    assert h["theta1"] == pytest.approx(theta1, abs=1e-9)
-    assert h["theta2"] == pytest.approx(theta2, abs=1e-9)
-    assert abs(h["theta6"]) == pytest.approx(theta1 + math.pi / 2, abs=1e-9)
-    assert h["theta7"] == pytest.approx(math.pi / 2, abs=1e-9)
-    assert h["m1"] == pytest.approx(m1, abs=1e-9)
-    assert h["m2"] == pytest.approx(-m1, abs=1e-9)
-    # The printed decimals of the notes (to their 3 decimals).
     for name, degrees in (
         ("theta1", 45.968),
         ("theta2", -109.482),
@@ -108,27 +115,28 @@ def test_home_angles_equal_the_printed_equations_1_2_6() -> None:
     eq3 = -0.5 * math.acos((2 * math.cos(a) + math.cos(e) - 1) / (math.cos(e) + 1)) - math.pi / 2
     eq6 = 0.5 * math.acos((math.cos(e) - math.sin(a / 2) ** 2) / math.cos(a / 2) ** 2)
     h = home_angles(P)
-    assert h["theta1"] == pytest.approx(eq1, abs=1e-9)
-    assert h["theta2"] == pytest.approx(eq2, abs=1e-9)
-    assert h["theta6"] == pytest.approx(-eq3, abs=1e-9)  # Eq (3)'s sign corrected
-    assert h["m1"] == pytest.approx(eq6, abs=1e-9)
+    assert h["theta1"] == pytest.approx(eq1, abs=1e-12)  # achieved ~1e-16
+    assert h["theta2"] == pytest.approx(eq2, abs=1e-12)
+    assert h["theta6"] == pytest.approx(-eq3, abs=1e-12)  # reading A's sense (kinematics/README)
+    assert h["m1"] == pytest.approx(eq6, abs=1e-12)
 
 
 def test_home_geometry_matches_the_notes() -> None:
     g = finger_geometry(HOME)
     assert str(g.status) == "ok"
     pt = {name: g.point(name) for name in POINT_NAMES}
-    radius = P.l1 / (2 * math.sin(ALPHA / 2))
-    z1 = radius * math.cos(ETA / 2)
-    assert radius == pytest.approx(45.146, abs=5e-4)
+    # The notes' sphere radius R = 45.146 mm and z1 = 42.423 mm (Eq 40), from the geometry.
+    for joint in ("O2", "O3", "O4", "O5"):
+        assert np.linalg.norm(pt[joint] - pt["C"]) == pytest.approx(45.146, abs=5e-4)
+    z1 = P.l1 * math.cos(ETA / 2) / (2 * math.sin(ALPHA / 2))  # Eq (40)
     assert z1 == pytest.approx(42.423, abs=5e-4)
-    assert np.linalg.norm(pt["P1"] - pt["C"]) == pytest.approx(z1, abs=1e-9)
-    assert np.linalg.norm(pt["P6"] - pt["C"]) == pytest.approx(z1, abs=1e-9)
-    assert np.linalg.norm(pt["P1"] - pt["P6"]) == pytest.approx(P.l1, abs=1e-9)
+    assert np.linalg.norm(pt["P1"] - pt["C"]) == pytest.approx(z1, abs=1e-12)
+    assert np.linalg.norm(pt["P6"] - pt["C"]) == pytest.approx(z1, abs=1e-12)
+    assert np.linalg.norm(pt["P1"] - pt["P6"]) == pytest.approx(P.l1, abs=1e-12)
     # theta1 is the angle between P2->C and P2->P11 (text of section 2.1).
-    assert _angle(pt["C"] - pt["P2"], pt["P11"] - pt["P2"]) == pytest.approx(HOME[0], abs=1e-9)
+    assert _angle(pt["C"] - pt["P2"], pt["P11"] - pt["P2"]) == pytest.approx(HOME[0], abs=1e-12)
     # theta6 (magnitude): between P6->C (the coupler's axis towards C) and O6->O7.
-    assert _angle(pt["C"] - pt["P6"], pt["O7"] - pt["O6"]) == pytest.approx(HOME[2], abs=1e-9)
+    assert _angle(pt["C"] - pt["P6"], pt["O7"] - pt["O6"]) == pytest.approx(HOME[2], abs=1e-12)
     # The spherical rectangle: arcs alpha, eta, alpha, eta and interior angles -theta2.
     for a, b, arc in (
         ("O2", "O3", ALPHA),
@@ -141,7 +149,7 @@ def test_home_geometry_matches_the_notes() -> None:
     normal = np.cross(pt["O2"], pt["O3"])
     n = g.contact_directions
     assert math.asin(abs(np.dot(n[0], normal)) / np.linalg.norm(normal)) == pytest.approx(
-        home_angles(P)["m1"], abs=1e-9
+        home_angles(P)["m1"], abs=1e-12
     )
     np.testing.assert_allclose(n, np.tile(n[2], (4, 1)), atol=1e-12)
     # Straight finger in the plane y = 0 along +z, closing towards +x.
@@ -210,7 +218,7 @@ def test_loops_close_at_random_poses() -> None:
     q = _random_ok_poses(300)
     g = finger_geometry(q)
     assert np.all(g.ok)
-    assert float(np.max(g.max_residual)) < 1e-9
+    assert float(np.max(g.max_residual)) < 1e-11  # achieved 2.7e-13
     assert set(g.loop_residuals) == {
         "sphere",
         "spherical_4r",
@@ -228,14 +236,17 @@ def test_jacobian_matches_central_differences() -> None:
     normals = finger_geometry(q).contact_directions
     ds = _central_difference(lambda x: finger_geometry(x).contact_points, q)  # (n, 4, 3, 4)
     fd = np.einsum("nic,nicj->nij", normals, ds)
-    np.testing.assert_allclose(jac, fd, atol=1e-6 * max(1.0, float(np.abs(jac).max())))
+    # achieved 2e-8 here (4.7e-8 over 2e4 poses of the whole range), |J| up to 150 mm
+    np.testing.assert_allclose(jac, fd, rtol=0, atol=1e-6)
 
 
 def test_actuator_gradient_matches_central_differences() -> None:
     q = _random_ok_poses(60)
     tau = actuator_torques(q, f10=2.5)
-    fd = _central_difference(lambda x: actuator_length(x), q)
-    np.testing.assert_allclose(tau, -2.5 * fd, atol=1e-6)
+    fd = _richardson(lambda x: actuator_length(x), q)
+    # relative to the pose's largest torque: achieved <= 1e-7 (2e4 poses, both placements)
+    scale = 1.0 + np.abs(tau).max(axis=-1, keepdims=True)
+    assert np.max(np.abs(tau + 2.5 * fd) / scale) < 2e-6
     # d0 itself is |P9 P11| of the geometry.
     g = finger_geometry(q)
     np.testing.assert_allclose(
@@ -244,8 +255,9 @@ def test_actuator_gradient_matches_central_differences() -> None:
 
 
 def test_actuator_length_equals_the_printed_loop_4_formula() -> None:
+    """With lever_angle = pi (pinned: the placement in which the printed d0 holds)."""
     q = _random_ok_poses(40)
-    g = finger_geometry(q)
+    g = finger_geometry(q, P_PI)
     psi1, psi2 = g.passive_angles["psi1"], g.passive_angles["psi2"]
     a0, c0, th1 = P.a0, P.c0, q[:, 0]
     printed = np.sqrt(
@@ -253,24 +265,37 @@ def test_actuator_length_equals_the_printed_loop_4_formula() -> None:
         + 2 * a0 * c0 * (np.sin(psi2) * np.sin(th1) * np.cos(psi1) + np.cos(psi2) * np.cos(th1))
         + c0**2
     )
-    np.testing.assert_allclose(actuator_length(q), printed, atol=1e-9)
+    np.testing.assert_allclose(actuator_length(q, P_PI), printed, rtol=0, atol=1e-12)
 
 
-def test_jacobian_zero_pattern_and_virtual_work() -> None:
+def test_jacobian_zero_pattern() -> None:
     q = _random_ok_poses(100)
     jac = contact_jacobian(q)
     assert np.all(jac[:, 0:2, 2:4] == 0.0)  # S1, S2 independent of theta6, theta7
     assert np.all(jac[:, 2, 3] == 0.0)  # S3 independent of theta7
+
+
+def test_contact_forces_do_the_actuators_virtual_work() -> None:
+    """For a random virtual motion dq, the work of the contact forces, sum_i f_i n_i . dS_i, equals
+    the actuator's, -f10 d(d0), with dS_i and d(d0) from central differences of the public
+    geometry and actuator length (independent of the J and tau the solve used)."""
+    q = _random_ok_poses(100)
     result = contact_forces(q, f10=3.0)
     assert np.all(result.ok)
-    np.testing.assert_allclose(
-        np.einsum("nij,ni->nj", jac, result.f),
-        result.tau,
-        atol=1e-10 * max(1.0, float(np.abs(result.tau).max())),
-    )
-    np.testing.assert_allclose(result.tau, actuator_torques(q, f10=3.0), rtol=1e-13, atol=1e-15)
-    # f is linear in f10.
-    np.testing.assert_allclose(contact_forces(q, f10=1.0).f * 3.0, result.f, rtol=1e-12)
+    rng = np.random.default_rng(12)
+    dq = rng.normal(size=q.shape)
+    dq /= np.linalg.norm(dq, axis=-1, keepdims=True)
+    h = 1e-5
+
+    def along(function):
+        return (function(q + h * dq) - function(q - h * dq)) / (2 * h)
+
+    ds = along(lambda x: finger_geometry(x).contact_points)  # (n, 4, 3)
+    n = finger_geometry(q).contact_directions
+    contact_work = np.einsum("ni,nic,nic->n", result.f, n, ds)
+    actuator_work = -3.0 * along(actuator_length)
+    scale = 1.0 + np.abs(result.f).max(axis=-1) * np.abs(result.jacobian).max(axis=(-1, -2))
+    assert np.max(np.abs(contact_work - actuator_work) / scale) < 1e-7  # achieved <= 2.7e-9
 
 
 def test_constant_rows_of_the_jacobian() -> None:
@@ -285,29 +310,54 @@ def test_constant_rows_of_the_jacobian() -> None:
     np.testing.assert_allclose(jac[:, 0, 1], P.k1 * math.sin(m1) * math.cos(ALPHA / 2), atol=1e-10)
 
 
-def test_transmission_matrix_reproduces_the_torques() -> None:
+def test_transmission_matrix_equals_the_ratios_of_the_actuator_length() -> None:
+    """T's first row, -1/g1 and -g_j/g1 with g = grad d0 (Eq 52 corrected), against g from
+    central differences of the public actuator length; T^-T [f10, 0, 0, 0] is then the
+    finite-difference virtual-work torque -f10 g."""
     q = _random_ok_poses(50)
     t = transmission_matrix(q)
-    np.testing.assert_allclose(t[:, 1:, :], np.broadcast_to(np.eye(4)[1:], (len(q), 3, 4)))
+    np.testing.assert_array_equal(t[:, 1:, :], np.broadcast_to(np.eye(4)[1:], (len(q), 3, 4)))
+    g = _richardson(lambda x: actuator_length(x), q)
+    expected = np.concatenate([-1.0 / g[:, :1], -g[:, 1:] / g[:, :1]], axis=1)
+    np.testing.assert_allclose(t[:, 0], expected, rtol=1e-5, atol=1e-9)  # achieved <= 1.3e-6
     tau = np.linalg.solve(np.swapaxes(t, -1, -2), np.array([2.0, 0, 0, 0]))
-    np.testing.assert_allclose(tau, actuator_torques(q, f10=2.0), rtol=1e-10, atol=1e-12)
+    scale = 1.0 + np.abs(g).max(axis=-1, keepdims=True)
+    assert np.max(np.abs(tau + 2.0 * g) / scale) < 2e-6
 
 
 def test_positive_f10_pulls_and_closes_at_home() -> None:
-    grad = -actuator_torques(HOME)
-    assert grad[0] < 0.0  # d0 shrinks as theta1 closes: pulling closes the proximal joint
-    assert grad[0] == pytest.approx(-1.1628, abs=1e-4)
+    """d0 shrinks as theta1 closes (finite differences), so a pulling f10 closes the proximal
+    joint; with lever_angle = pi the value is the paper's printed F10/Theta1 (loop 4) evaluated
+    with the model's passive angles, a second method."""
+    fd = _richardson(lambda x: actuator_length(x), HOME[None])[0]
+    assert fd[0] < 0.0 and actuator_torques(HOME)[0] > 0.0
+    angles = finger_geometry(HOME, P_PI).passive_angles
+    psi1, psi2, th1 = float(angles["psi1"]), float(angles["psi2"]), HOME[0]
+    d0 = float(actuator_length(HOME, P_PI))
+    printed = (
+        P.a0
+        * P.c0
+        * (math.sin(psi2) * math.cos(psi1) * math.cos(th1) - math.sin(th1) * math.cos(psi2))
+        / d0
+    )
+    assert -actuator_torques(HOME, P_PI)[0] == pytest.approx(printed, abs=1e-12)
+    assert printed < 0.0
 
 
 def test_forces_at_home() -> None:
-    """f at home, from the structure of J (lower block-triangular) solved by hand."""
+    """At home f1 = f2 (mirror symmetry) and f4/f3 is the planar two-phalanx value
+    R k3 / (k4 - R (k4 + l2)), R = (dpsi5/dtheta7)/(dpsi5/dtheta6) from central differences of
+    the geometry (the notes' planar formulas, straight distal joint): independent of the actuator
+    placement. R = 0.5227 > k4/(k4 + l2), so f3 and f4 have opposite signs: home is not a stable
+    grasp for Table 1."""
     r = contact_forces(HOME)
-    tau, jac = r.tau, r.jacobian
-    f4 = tau[3] / jac[3, 3]
-    f3 = (tau[2] - jac[3, 2] * f4) / jac[2, 2]
-    f1 = (tau[0] - jac[2, 0] * f3 - jac[3, 0] * f4) / (jac[0, 0] + jac[1, 0])
-    np.testing.assert_allclose(r.f, [f1, f1, f3, f4], rtol=1e-12)
-    assert r.f[2] < 0.0 < r.f[3]  # home is not a stable grasp for these parameters
+    assert r.f[0] == pytest.approx(r.f[1], rel=1e-12)
+    d5 = _central_difference(lambda q: _passive(q, "psi5"), HOME, 1e-5)
+    ratio = d5[3] / d5[2]
+    expected = ratio * P.k3 / (P.k4 - ratio * (P.k4 + P.l2))
+    assert r.f[3] / r.f[2] == pytest.approx(expected, rel=1e-10)  # achieved 4e-12
+    assert ratio > P.k4 / (P.k4 + P.l2)
+    assert r.f[2] * r.f[3] < 0.0
 
 
 # --------------------------------------------------------------------------------------------
@@ -363,8 +413,10 @@ def test_planar_limit_equals_the_classical_formulas(seed: int) -> None:
         ]
     )
     sub = result.jacobian[np.ix_([0, 2, 3], [0, 2, 3])]
-    np.testing.assert_allclose(sub, jac3, atol=1e-9)
-    np.testing.assert_allclose(result.tau[[0, 2, 3]], t_a * np.array([1.0, r1, r1 * r2]), rtol=1e-8)
+    np.testing.assert_allclose(sub, jac3, rtol=0, atol=1e-12)  # achieved 3e-14
+    np.testing.assert_allclose(
+        result.tau[[0, 2, 3]], t_a * np.array([1.0, r1, r1 * r2]), rtol=1e-11
+    )
     f3 = t_a * r1 * r2 / k3
     f2 = t_a * r1 * (k3 - r2 * (k3 + l2 * math.cos(th3))) / (k2 * k3)
     f1 = (
@@ -374,7 +426,7 @@ def test_planar_limit_equals_the_classical_formulas(seed: int) -> None:
     ) / k1
     assert str(result.status) == "ok"
     np.testing.assert_allclose(
-        [result.f[0] + result.f[1], result.f[2], result.f[3]], [f1, f2, f3], rtol=1e-8, atol=1e-12
+        [result.f[0] + result.f[1], result.f[2], result.f[3]], [f1, f2, f3], rtol=1e-11, atol=1e-14
     )
 
 
@@ -597,55 +649,8 @@ def test_table_1_defaults() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# Evidence for the errata table (kinematics/README.md)
+# The Figure 11 slice (the printed equations' evidence is in tests/test_errata.py)
 # --------------------------------------------------------------------------------------------
-
-
-def test_eq20_needs_cos_eta_not_cos_squared() -> None:
-    """Eq (20)'s P6 (unit sphere) equals the model's chord midpoint of O3O4 once (cos^2 eta + 1)
-    reads (cos eta + 1); its x and z are R2's z and x (another frame). As printed: wrong."""
-    t2 = np.linspace(-math.pi + 1e-3, -1e-3, 401)
-    r = spherical_4r(t2, ALPHA, ETA)
-    p6 = 0.5 * (r.directions[:, 1] + r.directions[:, 2])
-    ca, sa, ce, se = math.cos(ALPHA), math.sin(ALPHA), math.cos(ETA), math.sin(ETA)
-    c2, s2, c3, s3 = np.cos(t2), np.sin(t2), np.cos(r.theta3), np.sin(r.theta3)
-    px = -(ce + 1) * ca / 2 + sa * se * c3 / 2
-    pz = -((ce + 1) * sa + se * ca * c3) * s2 / 2 - se * s3 * c2 / 2
-
-    def py(cos_eta_term: float) -> np.ndarray:
-        return ((cos_eta_term + 1) * sa + se * ca * c3) * c2 / 2 - se * s2 * s3 / 2
-
-    np.testing.assert_allclose(px, p6[:, 2], atol=1e-13)
-    np.testing.assert_allclose(py(ce), p6[:, 1], atol=1e-13)
-    np.testing.assert_allclose(pz, p6[:, 0], atol=1e-13)
-    assert np.max(np.abs(py(ce**2) - p6[:, 1])) > 0.05
-
-
-def test_loop4_printed_ratio_for_psi2_has_the_wrong_sign() -> None:
-    """Differentiate the printed d0: F10/Theta1 and F10/Gamma1 match, F10/Gamma2 is negated."""
-    a0, c0 = P.a0, P.c0
-    rng = np.random.default_rng(3)
-    th1, psi1, psi2 = rng.uniform(-1.5, 1.5, (3, 50))
-
-    def d0(t1, p1, p2):
-        return np.sqrt(
-            a0**2
-            + 2 * a0 * c0 * (np.sin(p2) * np.sin(t1) * np.cos(p1) + np.cos(p2) * np.cos(t1))
-            + c0**2
-        )
-
-    d = d0(th1, psi1, psi2)
-    h = 1e-6
-    dd_t1 = (d0(th1 + h, psi1, psi2) - d0(th1 - h, psi1, psi2)) / (2 * h)
-    dd_p1 = (d0(th1, psi1 + h, psi2) - d0(th1, psi1 - h, psi2)) / (2 * h)
-    dd_p2 = (d0(th1, psi1, psi2 + h) - d0(th1, psi1, psi2 - h)) / (2 * h)
-    s, c = np.sin, np.cos
-    f10_theta1 = a0 * c0 * (s(psi2) * c(psi1) * c(th1) - s(th1) * c(psi2)) / d
-    f10_gamma1 = -a0 * c0 * s(psi1) * s(psi2) * s(th1) / d
-    f10_gamma2 = a0 * c0 * (s(psi2) * c(th1) - s(th1) * c(psi1) * c(psi2)) / d
-    np.testing.assert_allclose(dd_t1, f10_theta1, atol=1e-7)
-    np.testing.assert_allclose(dd_p1, f10_gamma1, atol=1e-7)
-    np.testing.assert_allclose(dd_p2, -f10_gamma2, atol=1e-7)
 
 
 def test_figure_11_slice_has_no_stable_pose() -> None:
@@ -657,9 +662,10 @@ def test_figure_11_slice_has_no_stable_pose() -> None:
     assert np.all(m.ok)
     assert not np.any(m.stable)
     assert np.all(m.forces[..., 2] * m.forces[..., 3] < 0.0)
+    # f1's sign change near home depends on the actuator placement: pinned to lever_angle = pi.
     q = np.tile(HOME, (2, 1))
     q[:, 1] = HOME[1] + np.array([-0.05, 0.05])
-    f1 = contact_forces(q).f[:, 0]
+    f1 = contact_forces(q, P_PI).f[:, 0]
     assert f1[0] < 0.0 < f1[1]
 
 
