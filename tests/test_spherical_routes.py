@@ -8,8 +8,10 @@ model. The two share only position-level geometric choices (placements, assembly
 Relative difference used throughout: for a pose, ``max|A - B| / max|B|`` over the entries of J
 (4 x 4) or of tau (4,) — a per-entry ratio is meaningless for J's structural zeros.
 
-The second half shows, for every printed equation that route (a) corrects, that the printed form
-used as is fails a check that the corrected form passes.
+The second half checks route (a)'s corrections of the printed equations against route (b). The
+printed forms themselves are evaluated literally, in the paper's own senses, in
+``tests/test_errata.py`` (which decides whether each is a printed error or a convention
+difference).
 """
 
 from __future__ import annotations
@@ -21,7 +23,6 @@ from hypothesis import strategies as st
 
 from kinematics.spherical_closed_form import (
     _chain,
-    _eq10_dtheta3,
     _eq26_28_dp6,
     _loop4,
     _rssr_terms,
@@ -45,17 +46,22 @@ from kinematics.spherical_finger import (
     contact_jacobian,
     finger_geometry,
     spherical_4r,
+    transmission_matrix,
 )
 from kinematics.spherical_finger_params import (
     SphericalFingerParams,
-    derive_constants,
     home_angles,
     home_configuration,
 )
 
 P = SphericalFingerParams()
 HOME = home_configuration(P)
-TOL = 1e-6  # the issue's relative agreement between the routes
+#: relative agreement of the routes around home (achieved <= 4e-13 on 2e4 poses of the box
+#: below, for Table 1 and the other designs tested)
+TOL = 1e-11
+#: the same over the whole workspace and for hypothesis' choices (achieved 2.3e-11 worst over
+#: 19 160 workspace poses, next to the 4R's change point theta2 = -pi)
+TOL_WIDE = 1e-10
 #: half-widths (rad) of the random pose box around home: theta1, theta2, theta6, theta7.
 SPAN = np.array([0.6, 0.8, 0.9, 0.9])
 
@@ -85,6 +91,16 @@ def _angle(name: str):
     return lambda q: finger_geometry(q, P).passive_angles[name]
 
 
+def _r2_in_base(g) -> np.ndarray:
+    """(..., 3, 3) columns x2, y2, z2 of the paper's R2 from the public points (z2 = O2 -> C,
+    O5 in the (y2, z2) plane on +y2)."""
+    radius = P.l1 / (2 * np.sin(P.alpha / 2))
+    z2 = g.point("C") - g.point("O2")
+    z2 = z2 / np.linalg.norm(z2, axis=-1, keepdims=True)
+    y2 = ((g.point("O5") - g.point("C")) / radius + np.cos(P.eta) * z2) / np.sin(P.eta)
+    return np.stack([np.cross(y2, z2), y2, z2], -1)
+
+
 # ------------------------------------------------------------------ the two routes agree
 def test_routes_agree_on_300_seeded_poses() -> None:
     q = _poses(300, seed=3)
@@ -110,8 +126,8 @@ def test_routes_agree_across_the_workspace() -> None:
     assert ok_b.sum() > 1500
     np.testing.assert_array_equal(chain.assembles, ok_b)  # same assembly domain
     q = q[ok_b]
-    assert _rel(chain.jacobian[ok_b], contact_jacobian(q, P), (-1, -2)).max() < TOL
-    assert _rel(closed_form_actuator_torques(q, P), actuator_torques(q, P), (-1,)).max() < TOL
+    assert _rel(chain.jacobian[ok_b], contact_jacobian(q, P), (-1, -2)).max() < TOL_WIDE
+    assert _rel(closed_form_actuator_torques(q, P), actuator_torques(q, P), (-1,)).max() < TOL_WIDE
 
 
 def test_contact_forces_satisfy_virtual_work() -> None:
@@ -121,7 +137,7 @@ def test_contact_forces_satisfy_virtual_work() -> None:
     jac = contact_jacobian(q, P)
     tau = actuator_torques(q, P, f10=2.5)
     lhs = np.einsum("...ji,...j->...i", jac, f)
-    assert _rel(lhs, tau, (-1,)).max() < TOL
+    assert _rel(lhs, tau, (-1,)).max() < 1e-12  # achieved 2.9e-14
 
 
 @pytest.mark.parametrize(
@@ -151,8 +167,8 @@ def test_routes_agree_property(offsets: tuple[float, float, float, float]) -> No
     q = HOME + np.array(offsets) * SPAN
     assume(-np.pi + 0.05 < q[1] < -0.05)
     assume(bool(_assembles(q)))
-    assert _rel(closed_form_jacobian(q, P), contact_jacobian(q, P), (-1, -2)) < TOL
-    assert _rel(closed_form_actuator_torques(q, P), actuator_torques(q, P), (-1,)) < TOL
+    assert _rel(closed_form_jacobian(q, P), contact_jacobian(q, P), (-1, -2)) < TOL_WIDE
+    assert _rel(closed_form_actuator_torques(q, P), actuator_torques(q, P), (-1,)) < TOL_WIDE
 
 
 def test_zero_pattern_and_eq8() -> None:
@@ -165,12 +181,13 @@ def test_zero_pattern_and_eq8() -> None:
     np.testing.assert_allclose(contact_jacobian(q, P)[:, 0, 1], jac[:, 0, 1], rtol=1e-12)
 
 
-def test_transmission_inverts_to_torques() -> None:
-    q = _poses(20, seed=7)
-    trans = closed_form_transmission(q, P)
-    chain = closed_form_chain(q, P)
-    tau = np.linalg.solve(np.swapaxes(trans, -1, -2), np.array([3.0, 0, 0, 0]))
-    np.testing.assert_allclose(tau, -3.0 * chain.dd0_dq, rtol=1e-12)
+def test_transmission_matrices_of_the_two_routes_agree() -> None:
+    """Route (a)'s T (chained closed-form ratios) against route (b)'s (complex step of d0)."""
+    q = _poses(40, seed=7)
+    q = q[_assembles(q)]
+    trans_a, trans_b = closed_form_transmission(q, P), transmission_matrix(q, P)
+    np.testing.assert_array_equal(trans_a[:, 1:], trans_b[:, 1:])
+    assert _rel(trans_a[:, 0], trans_b[:, 0], (-1,)).max() < TOL
 
 
 # --------------------------------------------------------------- home values and symmetry
@@ -276,36 +293,14 @@ def test_eq7_printed_row3_makes_j_singular() -> None:
     assert abs(np.linalg.det(jac)) > 1e3
 
 
-def test_eq13_printed_other_root_is_not_the_anti_parallelogram() -> None:
+def test_eq13_rewritten_roots_are_both_modes() -> None:
+    """Route (a)'s rewritten A, B, C: the selected root is the working mode's theta3, the other
+    the anti-parallelogram's (the printed other root is minus that: tests/test_errata.py)."""
     th2 = np.linspace(-3.0, -0.15, 200)
     s4r = spherical_4r(th2, P.alpha, P.eta)
-    sa, ca, se, ce = np.sin(P.alpha), np.cos(P.alpha), np.sin(P.eta), np.cos(P.eta)
-    a = sa**2 * ce * np.cos(th2) - sa * se * ca
-    b = sa**2 * np.sin(th2)
-    c = (sa * ce - se * ca * np.cos(th2)) * sa
-    printed_other = -np.arctan2(b, a) + np.arccos(c / np.hypot(a, b))  # theta2 < 0: '+' is other
     wrap = lambda x: np.abs(np.angle(np.exp(1j * x)))  # noqa: E731
-    assert wrap(printed_other - s4r.theta3_other).max() > np.radians(10)
-    assert wrap(eq13_theta3(th2, P.alpha, P.eta) - s4r.theta3).max() < 1e-9
-    assert wrap(eq13_theta3(th2, P.alpha, P.eta, other=True) - s4r.theta3_other).max() < 1e-9
-
-
-def test_eq10_printed_sign_contradicts_eq13() -> None:
-    u = spherical_4r(HOME[1], P.alpha, P.eta).directions
-    corrected = _eq10_dtheta3(u[0], u[1], u[2], u[3])
-    printed = -corrected  # sin(rho') / sin(rho' - alpha)
-    fd = _fd(lambda q: eq13_theta3(q[1], P.alpha, P.eta), HOME, 1)
-    assert corrected == pytest.approx(fd, abs=1e-8)
-    assert printed == pytest.approx(1.0, abs=1e-12) and fd == pytest.approx(-1.0, abs=1e-8)
-
-
-def test_eq12_printed_theta7_bends_the_straight_home_finger() -> None:
-    g = finger_geometry(HOME, P)
-    e_int = g.point("O7") - g.point("O6")
-    e_dist = g.point("tip") - g.point("O7")
-    cos_b = e_int @ e_dist / np.linalg.norm(e_int) / np.linalg.norm(e_dist)
-    assert cos_b == pytest.approx(1.0, abs=1e-12)  # straight at home (text)
-    assert np.cos(HOME[3]) == pytest.approx(0.0, abs=1e-12)  # printed Rot_y(theta7): 90 deg
+    assert wrap(eq13_theta3(th2, P.alpha, P.eta) - s4r.theta3).max() < 1e-12
+    assert wrap(eq13_theta3(th2, P.alpha, P.eta, other=True) - s4r.theta3_other).max() < 1e-12
 
 
 def test_eq18_19_printed_order_is_the_moment_about_minus_o1() -> None:
@@ -368,7 +363,7 @@ def test_eq20_printed_frame_and_p6z_sign() -> None:
     q[:, 0] = HOME[0]  # base frame = proximal frame F, whose R2 axes are known
     g = finger_geometry(q, P)
     radius = P.l1 / (2 * np.sin(P.alpha / 2))
-    r2 = (g.point("P6") - g.point("C")) @ derive_constants(P).r2_in_f / radius  # R2 components
+    r2 = np.einsum("nij,ni->nj", _r2_in_base(g), g.point("P6") - g.point("C")) / radius
     th3 = closed_form_chain(q, P).angles["theta3"]
     ours = eq20_p6_unit(q[:, 1], th3, P.alpha, P.eta)
     sa, ca, se, ce = np.sin(P.alpha), np.cos(P.alpha), np.sin(P.eta), np.cos(P.eta)
@@ -401,7 +396,9 @@ def test_eq21_printed_branch_is_wrong_on_a_band_next_to_home() -> None:
     np.testing.assert_allclose(finger_geometry(q, P).passive_angles["psi1"], picks, atol=1e-12)
 
 
-def test_eq22_printed_sign() -> None:
+def test_eq22_in_route_a_senses_psi6_equals_psi1() -> None:
+    """psi1, psi6 from 0 at home (route (a), the model): psi6 = +psi1. (In the paper's senses,
+    180 and -180 deg at home, Eq 22's psi1 = -psi6 holds as printed: tests/test_errata.py.)"""
     q = _poses(30, seed=13)
     b = finger_geometry(q, P).passive_angles
     big = np.abs(b["psi1"]) > 0.05
@@ -415,9 +412,13 @@ def test_eq26_28_as_printed_are_dp6_in_r2() -> None:
     q[:, 0] = HOME[0]  # base frame = proximal frame F
     r = closed_form_chain(q, P)
     printed = _eq26_28_dp6(q[:, 1], r.angles["theta3"], r.ratios["dtheta3"], P)
-    r2 = derive_constants(P).r2_in_f
-    fd = np.stack([_fd(lambda x: finger_geometry(x, P).point("P6") @ r2, qi, 1) for qi in q])
-    np.testing.assert_allclose(printed, fd, atol=1e-7)
+    r2 = _r2_in_base(finger_geometry(q, P))  # fixed: theta1 at home, so R2 does not move
+
+    def p6_in_r2(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+        return (finger_geometry(x, P).point("P6") - finger_geometry(x, P).point("C")) @ m
+
+    fd = np.stack([_fd(lambda x, m=m: p6_in_r2(x, m), qi, 1) for qi, m in zip(q, r2, strict=True)])
+    np.testing.assert_allclose(printed, fd, rtol=0, atol=1e-7)  # achieved 6.8e-9 mm/rad
 
 
 def test_eq23_printed_asin_is_not_dv1() -> None:
@@ -449,11 +450,16 @@ def test_eq24_25_printed_are_0_over_0_at_home() -> None:
     assert abs(r.ratios["dpsi1"]) == pytest.approx(ce2, abs=1e-12)
 
 
-def test_eq35_printed_sign() -> None:
-    r = closed_form_chain(HOME, P)
-    fd = -_fd(_angle("psi5"), HOME, 2)  # Eq 31's psi5 is -(route (b)'s)
-    assert r.ratios["g5_t6"] == pytest.approx(fd, abs=1e-8) and fd == pytest.approx(1.0, abs=1e-8)
-    # the printed leading minus gives -1
+def test_eq35_corrected_sign_matches_route_b() -> None:
+    """Route (a)'s Gamma5/Theta6 without the printed leading minus equals route (b)'s rate (+1 at
+    home in route (a)'s sense of psi5); the printed form, evaluated literally, is the negative
+    of the rate in every reading (tests/test_errata.py)."""
+    q = np.vstack([HOME, _poses(10, seed=16)])
+    q = q[_assembles(q)]
+    for qi in q:
+        fd = -_fd(_angle("psi5"), qi, 2)  # route (a)'s psi5 is -(route (b)'s)
+        assert closed_form_chain(qi, P).ratios["g5_t6"] == pytest.approx(fd, abs=1e-8)
+    assert closed_form_chain(HOME, P).ratios["g5_t6"] == pytest.approx(1.0, abs=1e-12)
 
 
 def test_eq38_printed_breaks_eq39s_d() -> None:
@@ -508,7 +514,11 @@ def test_eq46_printed_sign_misses_the_angle_p1_c_p4() -> None:
     assert np.degrees(abs(printed - true)) > 20
 
 
-def test_printed_roots_give_the_crossed_assemblies() -> None:
+def test_printed_roots_give_the_crossed_assemblies_in_route_a_senses() -> None:
+    """With psi6 from 0 at home and psi5 about +V (route (a)), the printed -acos roots are the
+    crossed RSSR and five-bar. (With the paper's psi6 = -180 deg at home the printed Eq 31 root is
+    the open RSSR; the five-bar's printed roots are the open ones for the palmar P8:
+    tests/test_errata.py.)"""
     printed = _chain(HOME, P, -1.0, -1.0)  # Eq 31, 43, 47, 51 with the printed -acos
     assert abs(printed.ratios["g2_g5"] - 0.3208) > 0.05
     crossed = SphericalFingerParams(rssr_assembly="crossed")
@@ -526,36 +536,24 @@ def test_eq51_printed_atan2_and_l1() -> None:
     assert eq51_psi2_prime(psi5p, l1p, P, sig) - v1 / 2 == pytest.approx(truth, abs=1e-9)
     assert abs(l1p - P.l1) > 0.1
     assert abs(eq51_psi2_prime(psi5p, P.l1, P, sig) - v1 / 2 - truth) > 1e-3  # l1 for l1'
+    # the printed atan(B/A) is right here: A < 0, so atan(B/A) = atan2(-B, -A) (mod 2 pi)
     a = 2 * P.a1 * P.c1 * np.cos(psi5p) - 2 * P.a1 * l1p
     b = 2 * P.a1 * P.c1 * np.sin(psi5p)
     c = P.a1**2 - P.b1**2 + P.c1**2 - 2 * P.c1 * l1p * np.cos(psi5p) + l1p**2
-    as_atan2 = np.arctan2(b, a) + sig * np.arccos(c / np.hypot(a, b)) - v1 / 2
-    assert abs(np.angle(np.exp(1j * (as_atan2 - truth)))) > 0.5
+    assert a < 0
+    printed_atan = np.arctan(b / a) + sig * np.arccos(c / np.hypot(a, b)) - v1 / 2
+    assert abs(np.angle(np.exp(1j * (printed_atan - truth)))) < 1e-12
 
 
-def test_loop4_printed_f10_gamma2_sign() -> None:
+def test_loop4_ratios_are_the_partials_of_d0() -> None:
+    """Route (a)'s loop-4 ratios (F10/Gamma2 sign corrected) are the partial derivatives of its
+    d0 (the printed F10/Gamma2 is minus that: tests/test_errata.py)."""
     th1, psi1, psi2, h = 0.9, 0.2, 0.7, 1e-6
     fd = (_loop4(th1, psi1, psi2 + h, P)[0] - _loop4(th1, psi1, psi2 - h, P)[0]) / (2 * h)
-    d0 = _loop4(th1, psi1, psi2, P)[0]
-    printed = (
-        P.a0 * P.c0 * (np.sin(psi2) * np.cos(th1) - np.sin(th1) * np.cos(psi1) * np.cos(psi2)) / d0
-    )
-    assert _loop4(th1, psi1, psi2, P)[3] == pytest.approx(fd, abs=1e-8)
-    assert printed == pytest.approx(-fd, abs=1e-8) and abs(fd) > 0.1
+    assert _loop4(th1, psi1, psi2, P)[3] == pytest.approx(fd, abs=1e-8) and abs(fd) > 0.1
     for j, x in ((1, th1), (2, psi1)):
         args = [th1, psi1, psi2]
         args[j - 1] = x + h
         up = _loop4(*args, P)[0]
         args[j - 1] = x - h
         assert _loop4(th1, psi1, psi2, P)[j] == pytest.approx((up - _loop4(*args, P)[0]) / (2 * h))
-
-
-def test_eq52_printed_layout_gives_wrong_torques() -> None:
-    g = closed_form_chain(HOME, P).dd0_dq
-    printed = np.eye(4)
-    printed[0] = -g  # [-F10/Theta1, -F10/Theta2, -F10/Theta6, -F10/Theta7]
-    tau_printed = np.linalg.solve(printed.T, np.array([1.0, 0, 0, 0]))
-    tau_b = actuator_torques(HOME, P)
-    assert _rel(tau_printed, tau_b, (-1,)) > 0.1
-    assert abs(g[0]) != pytest.approx(1.0, abs=0.1)
-    assert _rel(closed_form_actuator_torques(HOME, P), tau_b, (-1,)) < 1e-12
