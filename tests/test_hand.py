@@ -16,6 +16,7 @@ if REPO not in sys.path:
     sys.path.insert(0, REPO)
 
 from kinematics import hand  # noqa: E402
+from kinematics import paper_equations as pe  # noqa: E402
 from kinematics.hand import (  # noqa: E402
     GRASP_NAMES,
     GRASP_PRESETS,
@@ -41,8 +42,9 @@ PARAMS = HandParams()
 LIMITS = PARAMS.joint_limits
 HOME = home_configuration(PARAMS.finger)
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-#: the round-trip requirement (mm); the solver reaches ~1e-12 mm.
-ROUND_TRIP_MM = 1e-6
+#: the round-trip requirement (mm): the IK's own ok tolerance (IK_TIP_TOLERANCE_MM = 1e-9) with
+#: room for the independent recomputation through hand_pose; achieved <= 2.5e-13 mm.
+ROUND_TRIP_MM = 2e-9
 
 
 def hand_at(finger: int, x: np.ndarray) -> np.ndarray:
@@ -73,15 +75,15 @@ def test_fingertip_model_matches_the_engine() -> None:
     k = derive_constants(design)
     geometry = finger_geometry(np.column_stack([np.full(500, HOME[0]), x]), design)
     assert np.all(geometry.ok)
-    assert np.max(np.abs(hand._tip(x, design, k) - geometry.fingertip)) < 1e-9
+    assert np.max(np.abs(hand._tip(x, design, k) - geometry.fingertip)) < 1e-12  # 5.7e-14
     p6, _, y_c, _ = hand._coupler(x[:, 0], design, k)
     coupler = geometry.link_frames[:, LINK_NAMES.index("coupler")]
-    assert np.max(np.abs(y_c - coupler[:, :3, 1])) < 1e-12
-    assert np.max(np.abs(p6 - geometry.points[:, POINT_NAMES.index("P6")])) < 1e-9
+    assert np.max(np.abs(y_c - coupler[:, :3, 1])) < 1e-13  # 2e-15
+    assert np.max(np.abs(p6 - geometry.points[:, POINT_NAMES.index("P6")])) < 1e-13  # 7e-15
     # the finger plane (normal y_c) passes through C and holds the phalanges
     for name in ("P6", "O7", "tip", "S3", "S4"):
         offset = np.sum(geometry.points[:, POINT_NAMES.index(name)] * y_c, axis=-1)
-        assert np.max(np.abs(offset)) < 1e-9, name
+        assert np.max(np.abs(offset)) < 1e-11, name
 
 
 def test_fingertip_jacobian_matches_central_differences() -> None:
@@ -248,8 +250,8 @@ def test_just_beyond_the_straight_finger() -> None:
     tip = hand_pose(np.tile(HOME, (3, 1))).fingertips[0]
     result = solve_fingertip_ik(tip + np.array([0.0, 0.0, 1.0]), finger=0)
     assert result.status == Status.UNREACHABLE.value
-    assert result.tip_error == pytest.approx(1.0, abs=1e-6)
-    assert np.allclose(result.q, HOME, atol=1e-6)
+    assert result.tip_error == pytest.approx(1.0, abs=1e-12)  # achieved 0
+    assert np.allclose(result.q, HOME, rtol=0, atol=1e-10)  # achieved 3.9e-12
 
 
 @pytest.mark.parametrize(
@@ -295,11 +297,50 @@ def test_presets_move_theta2_only() -> None:
         assert grasp_configuration(name)[0, 1] == HOME[1]
 
 
+def _plane_root(condition, low: float, high: float) -> float:
+    """theta2 in (low, high) where condition(theta2) changes sign, by bisection (60 halvings)."""
+    f_low = condition(low)
+    assert f_low * condition(high) < 0.0
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        if condition(mid) * f_low > 0.0:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
+def _plane_normal_in_palm(finger: int, theta2: float) -> np.ndarray:
+    """Finger plane normal (the coupler's y axis, O3 -> O4) in the palm frame: the engine's
+    geometry turned by the finger's yaw, R_z(yaw_i) (the documented placement)."""
+    q = HOME.copy()
+    q[1] = theta2
+    y_c = finger_geometry(q, PARAMS.finger).frame("coupler")[:3, 1]
+    c, s = math.cos(PARAMS.yaws[finger]), math.sin(PARAMS.yaws[finger])
+    return np.array([c * y_c[0] - s * y_c[1], s * y_c[0] + c * y_c[1], y_c[2]])
+
+
 def test_preset_values_of_the_default_hand() -> None:
-    cyl = grasp_configuration("cylindrical")[:, 1] / DEG
-    sph = grasp_configuration("spherical")[:, 1] / DEG
-    assert np.allclose(cyl, [-109.4824, -130.4853, -85.3958], atol=1e-4)
-    assert np.allclose(sph, [-109.4824, -85.3958, -130.4853], atol=1e-4)
+    """The presets' theta2 against a second method: bisection on the engine's own plane normal
+    (the hand module solves them with its fingertip model and Newton). The printed decimals are a
+    regression of the default hand."""
+    cyl = grasp_configuration("cylindrical")[:, 1]
+    sph = grasp_configuration("spherical")[:, 1]
+    home = HOME[1]
+    g = np.array([*PARAMS.grasp_centre, PARAMS.centre_height])
+    centres = [np.array([*c, PARAMS.centre_height]) for c in PARAMS.centres]
+    for finger in (1, 2):
+        bracket = (home - 40 * DEG, home) if cyl[finger] < home else (home, home + 40 * DEG)
+        root = _plane_root(lambda t, f=finger: _plane_normal_in_palm(f, t)[0], *bracket)
+        assert cyl[finger] == pytest.approx(root, abs=1e-12)
+        bracket = (home - 40 * DEG, home) if sph[finger] < home else (home, home + 40 * DEG)
+        root = _plane_root(
+            lambda t, f=finger: _plane_normal_in_palm(f, t) @ (g - centres[f]), *bracket
+        )
+        assert sph[finger] == pytest.approx(root, abs=1e-12)
+    cyl, sph = cyl / DEG, sph / DEG
+    assert np.allclose(cyl, [-109.4824, -130.4853, -85.3958], atol=1e-4)  # regression
+    assert np.allclose(sph, [-109.4824, -85.3958, -130.4853], atol=1e-4)  # regression
     # the two grasps turn fingers 2 and 3 by -+30 deg: finger 2's cylindrical turn is finger 3's
     # spherical one (identical fingers at mirrored yaws)
     assert cyl[1] == pytest.approx(sph[2], abs=1e-12) and cyl[2] == pytest.approx(sph[1], abs=1e-12)
@@ -397,11 +438,14 @@ def test_default_placement() -> None:
     )
     assert np.allclose(centres[:, 2], PARAMS.finger.l1 / 2.0)
     assert np.allclose(np.array(PARAMS.yaws) / DEG, [0.0, -150.0, 150.0])
-    assert np.allclose(
-        LIMITS / DEG,
-        [[45.9677, 45.9677], [-170.0, -10.0], [135.9677, 225.9677], [90.0, 180.0]],
-        atol=1e-4,
-    )
+    # theta1 fixed at Eq 1's home; theta6, theta7 from their home values (Eqs 3, 4; theta6 in
+    # this project's sense, +135.968 deg) to a right angle of flexion
+    theta1 = pe.eq01_as_printed(PARAMS.finger.alpha, PARAMS.finger.eta)
+    theta6 = -pe.eq03_as_printed(PARAMS.finger.alpha, PARAMS.finger.eta)
+    theta7 = pe.eq04_as_printed(PARAMS.finger.delta7)
+    expected = [[theta1, theta1], [-170 * DEG, -10 * DEG], [theta6, theta6 + math.pi / 2],
+                [theta7, theta7 + math.pi / 2]]  # fmt: skip
+    np.testing.assert_allclose(LIMITS, expected, rtol=0, atol=1e-12)
     frames = base_frames()
     assert np.allclose(frames[:, :3, 3], centres)
     assert np.allclose(frames[:, 2, :3], [0.0, 0.0, 1.0])  # rotations about the palm normal only
