@@ -514,7 +514,7 @@ def test_eq46_printed_sign_misses_the_angle_p1_c_p4() -> None:
     assert np.degrees(abs(printed - true)) > 20
 
 
-def test_printed_roots_give_the_crossed_assemblies_in_route_a_senses() -> None:
+def test_printed_roots_give_the_crossed_assemblies() -> None:
     """With psi6 from 0 at home and psi5 about +V (route (a)), the printed -acos roots are the
     crossed RSSR and five-bar. (With the paper's psi6 = -180 deg at home the printed Eq 31 root is
     the open RSSR; the five-bar's printed roots are the open ones for the palmar P8:
