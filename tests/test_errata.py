@@ -162,6 +162,36 @@ def test_palmar_transmission_is_p8_reflected_through_the_distal_phalanx() -> Non
     assert np.all(np.sum((palmar - o7) * g.contact_directions[:, 3], -1) > 0)  # palmar side
 
 
+def test_eq31_fixes_the_readings_senses_of_theta6_and_theta7() -> None:
+    """Eq 31 (printed root) over sign and origin maps of theta6, theta7 and psi6: with the dorsal
+    P8 the maps with theta6 positive closing are A's (theta7 as is; theta6 + pi would contradict
+    Eq 3's magnitude); with the palmar P8 B's map (theta6, theta7 positive opening) fits, and
+    theta6 positive closing fits only with theta7 + pi (270 deg at home, against Eq 4)."""
+    q = _poses(80, seed=30)
+    found = {"A": [], "B": []}
+    for reading in "AB":
+        g = _geometry(q, reading)
+        psi5, psi6 = g.passive_angles["psi5"], g.passive_angles["psi6"]
+        for s6, c6, s7, c7, sp, cp in itertools.product(
+            (1.0, -1.0), (0.0, math.pi), (1.0, -1.0), (0.0, math.pi), (1.0, -1.0), (0.0, math.pi)
+        ):
+            out, _, _, _ = pe.eq31_as_printed(
+                s6 * q[:, 2] + c6, s7 * q[:, 3] + c7, sp * psi6 + cp, P.a2, P.b2, P.c2, P.l2
+            )
+            for s5 in (1.0, -1.0):
+                r = _wrap(out - s5 * psi5)
+                if np.abs(_wrap(r - r[0])).max() < 1e-9:
+                    home7 = _wrap(s7 * HOME[3] + c7)
+                    found[reading].append((s6, c6, s7, float(home7)))
+    eq4 = pe.eq04_as_printed(P.delta7)
+    closing_a = {(c6, s7, round(h7, 9)) for s6, c6, s7, h7 in found["A"] if s6 > 0}
+    assert closing_a == {(0.0, 1.0, round(eq4, 9)), (math.pi, 1.0, round(eq4, 9))}
+    closing_b = {round(h7, 9) for s6, _, _, h7 in found["B"] if s6 > 0}
+    assert closing_b == {round(_wrap(eq4 + math.pi), 9)}  # -90 deg = 270 deg
+    opening_b = {(s7, round(h7, 9)) for s6, _, s7, h7 in found["B"] if s6 < 0}
+    assert (-1.0, round(eq4, 9)) in opening_b  # reading B: theta7_p = pi - theta7
+
+
 # ------------------------------------------------------------------- home pose, Eqs 1-4, 6
 def test_eq01_02_04_06_hold_as_printed() -> None:
     g = finger_geometry(HOME, P)
