@@ -374,7 +374,8 @@ def test_eq20_printed_frame_and_p6z_sign() -> None:
     np.testing.assert_allclose(printed_z, r2[:, 0], atol=1e-12)  # printed z = +R2 x: left-handed
     np.testing.assert_allclose(ours[:, 2], -r2[:, 0], atol=1e-12)
     # With the printed P6z, Eq 21's acos argument -P6z / (sin v1 cos(eta/2)) is -1 at home
-    # (|psi1| = pi), whereas the five-bar normal is the O1 axis there (psi1 = 0, route (b)).
+    # (|psi1| = pi: the paper's origin of psi1, a convention), where route (a) and route (b)
+    # measure psi1 from 0 (the five-bar normal is the O1 axis at home).
     home_p6 = eq20_p6_unit(HOME[1], home_angles(P)["theta3"], P.alpha, P.eta)
     v1 = eq20_v1(home_p6, P.eta)
     printed_home_z = -home_p6[2]
