@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from kinematics import paper_equations as pe
 from kinematics._validation import as_finite_scalar, require_in_range, require_positive
 from kinematics.spherical_finger_loops import HomeAssembly, assemble_at_home
 
@@ -189,9 +190,12 @@ def home_angles(params: SphericalFingerParams) -> dict[str, float]:
     asin(sin(alpha/2) / cos(eta/2)) (half the angle P1 C P6 of the spherical rectangle).
     Eq (2): theta2 = -2 atan(sqrt((-t - 1)/(t - 1))), t = tan(alpha/2) tan(eta/2); equivalently
     cos(theta2) = -t with theta2 < 0 (printed sign kept: the R2 frame of the model is chosen so).
-    Eq (3): printed theta6 = -theta1 - pi/2; **sign corrected** to +theta1 + pi/2: with the
-    right-handed Rot_y of Eq (11) the finger is straight at +135.97 deg, and increasing theta6
-    then closes the finger as the text requires ("positive in the closing direction").
+    Eq (3): printed theta6 = -theta1 - pi/2 = -135.968 deg; here +theta1 + pi/2. A convention
+    difference (``kinematics/README.md``, "Reading the paper's conventions"): Eq 3 holds in the
+    paper's reading B (P8 palmar, theta6 measured the other way round); in this project's
+    reading A the right-handed Rot_y of Eq (11) makes the finger straight at +135.968 deg, and
+    increasing theta6 then closes the finger as the text requires ("positive in the closing
+    direction").
     Eq (4): theta7 = pi - delta7, as printed.
     Eq (6): m1 = -m2 = 1/2 acos((cos(eta) - sin^2(alpha/2)) / cos^2(alpha/2)),
     i.e. sin(m1) = sin(eta/2) / cos(alpha/2).
@@ -215,8 +219,9 @@ def home_angles(params: SphericalFingerParams) -> dict[str, float]:
 def home_configuration(params: SphericalFingerParams | None = None) -> np.ndarray:
     """Home pose q = (theta1, theta2, theta6, theta7), rad, shape (4,): Eqs (1)-(4).
 
-    theta1, theta2 and theta7 are the printed values; theta6 is Eq (3) with its sign corrected
-    (see :func:`home_angles`). For Table 1: (45.968, -109.482, 135.968, 90.000) deg.
+    theta1, theta2 and theta7 are the printed values; theta6 is Eq (3) in this project's sense
+    (Eq 3 prints the other sense; see :func:`home_angles`). For Table 1: (45.968, -109.482,
+    135.968, 90.000) deg.
     """
     params = SphericalFingerParams() if params is None else params
     h = home_angles(params)
@@ -240,7 +245,7 @@ def printed_home_actuator(params: SphericalFingerParams | None = None) -> dict[s
     The inputs are the printed home angles (Eq 1: theta1; Eq 3 as printed: theta6 = -theta1 -
     pi/2 = -135.968 deg; Eq 4: theta7 = pi - delta7) and the paper's own senses of the crosses at
     home, psi1 = pi and psi6 = -pi; v1 from Eqs 40-41 with l1' = l1 at home (the spherical
-    rectangle). Then, exactly as printed:
+    rectangle). Then, exactly as printed (the functions of :mod:`kinematics.paper_equations`):
 
     * Eq (29): M_O75 with s11 = -cos theta6, s12 = -sin theta6 cos psi6, s21 = sin theta6,
       s22 = -cos psi6 cos theta6, X01 = l2;
@@ -262,34 +267,18 @@ def printed_home_actuator(params: SphericalFingerParams | None = None) -> dict[s
         dict with psi5, psi5_prime, psi2_prime, psi2, v1 (rad), d0 (mm), dd0_dtheta1 (mm/rad).
     """
     p = SphericalFingerParams() if params is None else params
-    h = home_angles(p)
-    th1 = h["theta1"]
-    th6 = -th1 - math.pi / 2.0  # Eq 3 as printed
-    th7 = math.pi - p.delta7  # Eq 4
+    th1 = pe.eq01_as_printed(p.alpha, p.eta)
+    th6 = pe.eq03_as_printed(p.alpha, p.eta)  # -135.968 deg for Table 1
+    th7 = pe.eq04_as_printed(p.delta7)
     psi1, psi6 = math.pi, -math.pi
-    z1 = p.l1 * math.cos(p.eta / 2.0) / (2.0 * math.sin(p.alpha / 2.0))  # Eq 40
+    z1 = pe.eq40_as_printed(p.l1, p.alpha, p.eta)
     v1 = 2.0 * math.acos(p.l1 / (2.0 * z1))  # Eq 41 with l1' = l1 at home
-    s6, c6, cp = math.sin(th6), math.cos(th6), math.cos(psi6)
-    s11, s21, s12, s22, x01 = -c6, s6, -s6 * cp, -cp * c6, p.l2  # Eq 29
-    s7, c7 = math.sin(th7), math.cos(th7)
-    a2, b2, c2 = p.a2, p.b2, p.c2
-    d = -2 * a2 * c2 * s21 * s7 + 2 * a2 * s11 * (x01 - c2 * c7)
-    e = -2 * a2 * c2 * s22 * s7 + 2 * a2 * s12 * (x01 - c2 * c7)
-    f = -(x01**2) + 2 * x01 * c2 * c7 - a2**2 + b2**2 - c2**2
-    psi5 = math.atan2(e, d) - math.acos(f / math.hypot(d, e))  # Eq 31
-    psi5p = -v1 / 2.0 - psi5  # Eq 42
-    a1, b1, c1, l1 = p.a1, p.b1, p.c1, p.l1
-    big_a = 2 * a1 * c1 * math.cos(psi5p) - 2 * a1 * l1
-    big_b = 2 * a1 * c1 * math.sin(psi5p)
-    big_c = a1**2 - b1**2 + c1**2 - 2 * c1 * l1 * math.cos(psi5p) + l1**2
-    psi2p = math.atan(big_b / big_a) - math.acos(big_c / math.hypot(big_a, big_b))  # Eq 51
-    psi2 = psi2p - v1 / 2.0  # Eq 50
-    a0, c0 = p.a0, p.c0
-    inner = math.sin(psi2) * math.sin(th1) * math.cos(psi1) + math.cos(psi2) * math.cos(th1)
-    d0 = math.sqrt(a0**2 + 2 * a0 * c0 * inner + c0**2)
-    dd0 = (
-        a0 * c0 * (math.sin(psi2) * math.cos(psi1) * math.cos(th1) - math.sin(th1) * math.cos(psi2))
-    ) / d0
+    psi5 = float(pe.eq31_as_printed(th6, th7, psi6, p.a2, p.b2, p.c2, p.l2)[0])
+    psi5p = float(pe.eq42_as_printed(v1, psi5))
+    psi2p = float(pe.eq51_as_printed(psi5p, p.l1, p.a1, p.b1, p.c1))
+    psi2 = float(pe.eq50_as_printed(psi2p, v1))
+    loop4 = pe.loop4_as_printed(th1, psi1, psi2, p.a0, p.c0)
+    d0, dd0 = float(loop4["d0"]), float(loop4["F10/Theta1"])
     return {
         "psi5": psi5, "psi5_prime": psi5p, "psi2_prime": psi2p, "psi2": psi2, "v1": v1,
         "d0": d0, "dd0_dtheta1": dd0,
