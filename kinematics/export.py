@@ -209,18 +209,21 @@ class HandModelSettings:
         spring_stiffness: return springs on (theta1, theta2, theta6, theta7), N mm/rad, rest at
             the exported pose. Default 0 on theta1 (the actuator drives it) and 10 N mm/rad on
             the others: 0.01 N m/rad, a small torsion spring; with f10 = 1 N (the core's unit
-            force) the actuator's torques at home (1.16, 0, 0.37, 0.19 N mm) bend a phalanx
+            force) the actuator's torques at home (26.3, 0, 8.4, 4.4 N mm) bend a phalanx
             by a few degrees.
         joint_damping: viscous damping on theta1, theta2, theta6, theta7, N mm s/rad.
         passive_damping: on every other hinge and ball, N mm s/rad (keeps the idle spins still).
         actuator_damping: the position servo's velocity gain, N s/mm (about critical for the
-            servo against the finger's inertia reflected onto d0).
+            servo against the finger's inertia reflected onto d0: for the default actuator
+            placement, d(d0)/dtheta1 = -26.3 mm/rad, so the reflected inertia is small and a
+            larger gain, e.g. 0.2, makes MuJoCo's semi-implicit Euler step unstable).
         armature: rotor inertia added to every hinge and ball, kg mm^2 (numerical conditioning
             of the light transmission links).
         theta1_flexion: (low, high) rad from home: the joint stops of theta1 (HandParams fixes
             theta1 at home for its IK and gives it no range). Default (-90, 90) deg: d0 stays
             above 100 mm over it for Table 1, far from the actuator's P9 = P11 singularity.
-        actuator_stiffness: position servo gain, N/mm of d0 error.
+        actuator_stiffness: position servo gain, N/mm of d0 error (1 N/mm: 70 times the return
+            springs reflected onto d0, so the servo lags its target by about 1 %).
         max_force: N: the force actuator's control range [0, max_force] and the position
             servo's force limit (a bound that keeps the light linkage's loop closures within
             ~0.3 mm during the fastest strokes, not a motor rating).
@@ -238,10 +241,10 @@ class HandModelSettings:
     spring_stiffness: tuple[float, float, float, float] = (0.0, 10.0, 10.0, 10.0)
     joint_damping: float = 2.0
     passive_damping: float = 0.01
-    actuator_damping: float = 1.0
+    actuator_damping: float = 0.05
     armature: float = 1.0
     theta1_flexion: tuple[float, float] = (-0.5 * math.pi, 0.5 * math.pi)
-    actuator_stiffness: float = 100.0
+    actuator_stiffness: float = 1.0
     max_force: float = 10.0
     axis_point_offset: float = 10.0
     timestep: float = 2.0e-4

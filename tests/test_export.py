@@ -372,7 +372,7 @@ def _simulate(model, data, control, ramp: float = 0.3, longest: float = 10.0) ->
 
 def _stroke_mm() -> float:
     """A small pull for this design: the shortening of d0 that turns theta1 by 0.1 rad to first
-    order at home (0.116 mm for Table 1, where d(d0)/dtheta1 = -1.163 mm/rad)."""
+    order at home (2.63 mm for Table 1, where d(d0)/dtheta1 = -26.28 mm/rad)."""
     return 0.1 * abs(_gradient_d0(HOME)[0])
 
 
@@ -433,9 +433,9 @@ def _hessian_d0(q: np.ndarray, h: float = 1e-5) -> np.ndarray:
 def test_the_force_actuator_pulls_with_f10() -> None:
     """A pull f10 > 0 with springs on all four joints: MuJoCo rests where K (q - rest) = tau =
     -f10 grad d0 (the core's actuator torques). f10 is small enough that the pull's geometric
-    stiffness f10 d2(d0)/dtheta1^2 is at most half the spring's (at home the actuator sits near
-    the maximum of d0 over theta1, where a stronger pull snaps the finger shut: 0.69 N does),
-    and turns theta1 by at most 0.04 rad to first order: 0.23 N for Table 1."""
+    stiffness f10 d2(d0)/dtheta1^2 is at most half the spring's (near a maximum of d0 over
+    theta1 a stronger pull would snap the finger shut) and turns theta1 by at most 0.04 rad to
+    first order: 0.0152 N for Table 1 with the default actuator placement."""
     stiffness = np.array([10.0, 10.0, 10.0, 10.0])
     gradient, hessian = _gradient_d0(HOME), _hessian_d0(HOME)
     f10 = min(0.04 * stiffness[0] / abs(gradient[0]), 0.5 * stiffness[0] / abs(hessian[0, 0]))
@@ -459,7 +459,9 @@ def test_the_force_actuator_pulls_with_f10() -> None:
     assert np.all(expected[[0, 2, 3]] - HOME[[0, 2, 3]] > 1e-3), expected - HOME
     for i in range(3):
         moved, closing = run["q"][i] - HOME, expected - HOME
-        np.testing.assert_allclose(moved, closing, rtol=0.0, atol=2e-4 * np.abs(closing).max())
+        # MuJoCo's loop closures are soft (residual ~3e-7 m at rest): measured 5.6e-4 of the
+        # motion with the default actuator placement (4.6e-5 with the straight lever).
+        np.testing.assert_allclose(moved, closing, rtol=0.0, atol=1e-3 * np.abs(closing).max())
 
 
 def test_the_free_finger_closes_about_theta1_only_with_the_default_springs() -> None:
