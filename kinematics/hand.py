@@ -39,7 +39,7 @@ finger from a geometric rule, solved to machine precision for the current design
   of the finger centres): the three top-view lines meet there, 120 deg apart by default.
 
 Joint stops (:attr:`HandParams.joint_limits`, ``(4, 2)``): theta1 from home (the open stop) to
-home + 60 deg, theta2 in (-160, -40) deg, theta6 and theta7 from home (straight) to home + 90 deg;
+home + 45 deg, theta2 in (-160, -40) deg, theta6 and theta7 from home (straight) to home + 90 deg;
 the reasons are in ``kinematics/README.md``.
 
 The fingertip inverse kinematics, within the stops and free of interference, is
@@ -170,10 +170,11 @@ class HandParams:
             a body of the interference check (:mod:`kinematics.interference`).
         palm_thickness: mm: the palm occupies -palm_thickness <= z <= 0.
         theta1_flexion: ``(low, high)`` rad, relative to home: the stops of the proximal joint
-            theta1 (the joint the actuator closes). Default (0, 60) deg: home is the open stop
+            theta1 (the joint the actuator closes). Default (0, 45) deg: home is the open stop
             (opening further puts the five-bar coupler into the palm at 1.1 deg), and the finger
-            closes by up to 60 deg, where the straight finger still stands 30 deg above the palm
-            face (it lies on the palm at 90 deg).
+            closes by up to 45 deg: beyond about 47 deg, with the phalanges flexed, the actuator
+            comes within 5 deg of its dead centre (near_singular: it can no longer close the
+            finger), while the straight finger alone would stay free of the palm up to 85.8 deg.
         theta2_range: ``(low, high)`` rad: the stops of theta2, within the working mode
             (-pi, 0) of the spherical 4R and containing home. Default (-160, -40) deg: the
             straight finger is free of interference over it (its cranks meet the intermediate
@@ -198,7 +199,7 @@ class HandParams:
     opposition_angle: float = 0.0
     palm_radius: float = 90.0
     palm_thickness: float = 20.0
-    theta1_flexion: tuple[float, float] = (0.0, 60.0 * _DEG)
+    theta1_flexion: tuple[float, float] = (0.0, 45.0 * _DEG)
     theta2_range: tuple[float, float] = (-160.0 * _DEG, -40.0 * _DEG)
     theta6_flexion: tuple[float, float] = (0.0, 90.0 * _DEG)
     theta7_flexion: tuple[float, float] = (0.0, 90.0 * _DEG)

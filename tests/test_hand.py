@@ -498,13 +498,13 @@ def test_default_placement() -> None:
     )
     assert np.allclose(centres[:, 2], PARAMS.finger.l1 / 2.0)
     assert np.allclose(np.array(PARAMS.yaws) / DEG, [0.0, -150.0, 150.0])
-    # theta1 from Eq 1's home (the open stop) to 60 deg of flexion; theta2 within (-160, -40)
+    # theta1 from Eq 1's home (the open stop) to 45 deg of flexion; theta2 within (-160, -40)
     # deg (issue 10: the straight finger free of interference); theta6, theta7 from their home
     # values (Eqs 3, 4; theta6 in this project's sense, +135.968 deg) to a right angle
     theta1 = pe.eq01_as_printed(PARAMS.finger.alpha, PARAMS.finger.eta)
     theta6 = -pe.eq03_as_printed(PARAMS.finger.alpha, PARAMS.finger.eta)
     theta7 = pe.eq04_as_printed(PARAMS.finger.delta7)
-    expected = [[theta1, theta1 + math.pi / 3], [-160 * DEG, -40 * DEG],
+    expected = [[theta1, theta1 + math.pi / 4], [-160 * DEG, -40 * DEG],
                 [theta6, theta6 + math.pi / 2], [theta7, theta7 + math.pi / 2]]  # fmt: skip
     np.testing.assert_allclose(LIMITS, expected, rtol=0, atol=1e-12)
     frames = base_frames()
@@ -641,14 +641,18 @@ def other_elbow(q: np.ndarray, params: HandParams) -> np.ndarray:
 
 
 def test_every_joint_has_documented_stops_and_the_box_assembles() -> None:
-    assert np.allclose(np.degrees(PARAMS.theta1_flexion), [0.0, 60.0])
+    assert np.allclose(np.degrees(PARAMS.theta1_flexion), [0.0, 45.0])
     assert LIMITS[0, 0] == pytest.approx(HOME[0]) and LIMITS[0, 1] > LIMITS[0, 0]
     assert np.all(LIMITS[:, 0] <= HOME) and np.all(HOME <= LIMITS[:, 1])
     # the whole box assembles (validation checks a grid; here a finer random sample)
     rng = np.random.default_rng(21)
     q = rng.uniform(LIMITS[:, 0], LIMITS[:, 1], size=(4000, 4))
-    status = finger_geometry(q, PARAMS.finger).status
-    assert np.all((status == Status.OK.value) | (status == Status.NEAR_SINGULAR.value))
+    assert np.all(finger_geometry(q, PARAMS.finger).ok)  # not even near-singular
+    # beyond the theta1 stop, with the phalanges flexed, the actuator nears its dead centre
+    beyond = q.copy()
+    beyond[:, 0] = LIMITS[0, 0] + 60.0 * DEG
+    status = finger_geometry(beyond, PARAMS.finger).status
+    assert np.any(status == Status.NEAR_SINGULAR.value)
     # theta1's stops are validated like the others
     with pytest.raises(ValueError, match=r"theta1_flexion.*contain 0"):
         HandParams(theta1_flexion=(0.1, 1.0))
@@ -696,7 +700,7 @@ def test_ik_keeps_theta1_within_its_stops() -> None:
 @given(
     st.sampled_from([0, 1, 2]),
     st.tuples(*(st.floats(-150.0, 150.0) for _ in range(2)), st.floats(-40.0, 200.0)),
-    st.floats(0.0, 60.0),
+    st.floats(0.0, 45.0),
 )
 def test_ik_respects_the_stops_and_interference_for_any_target(
     finger: int, target: tuple[float, float, float], theta1_deg: float
@@ -706,7 +710,7 @@ def test_ik_respects_the_stops_and_interference_for_any_target(
     result = solve_fingertip_ik(np.array(target), PARAMS, finger=finger, initial=initial)
     assert np.all(np.isfinite(result.q)) and within_limits(result.q)
     assert result.q[0] == pytest.approx(initial[0])
-    assert bool(finger_geometry(result.q, PARAMS.finger).ok)
+    assert str(finger_geometry(result.q, PARAMS.finger).status) in ("ok", "near_singular")
     assert result.status in (Status.OK.value, Status.UNREACHABLE.value, Status.INTERFERENCE.value)
     free_pose = bool(finger_interference(result.q, PARAMS, finger=finger).ok)
     if result.status != Status.INTERFERENCE.value:
