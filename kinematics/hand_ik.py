@@ -574,8 +574,8 @@ class _InterferenceCheck:
 _FREE_TABLE_NODES = 11
 _FREE_TABLE_SEEDS = 12
 _FREE_PATH_POINTS = 16
-_FREE_ITERATIONS = 20
-_FREE_STARTS = 3
+_FREE_ITERATIONS = 12
+_FREE_STARTS = 2
 _FREE_DAMPING = (1e-6, 1e-2, 1.0)
 _FREE_FRACTIONS = (1.0, 0.5, 0.25, 0.0625)
 #: the pattern's first step and the step (rad) below which a start stops
