@@ -89,6 +89,7 @@ from kinematics.hand import (
     grasp_configuration,
     hand_pose,
 )
+from kinematics.link_shapes import CONTACT_LINKS, LINK_CAPSULES
 from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, home_configuration
 
 __all__ = [
@@ -161,36 +162,6 @@ class CoupledFingerDrawing:
     base_height: float = 8.0
 
 
-#: The segments drawn (and simulated) for each link of the spatial finger: (point, point, radius
-#: field of :class:`HandModelSettings`). The same outline as the app's meshes
-#: (``app/hand_meshes.py``); links without a segment get a hub sphere.
-LINK_SEGMENTS: dict[str, tuple[tuple[str, str, str], ...]] = {
-    "palm": (("P11", "P1", "structure_radius"),),
-    "proximal": (("O2", "O5", "structure_radius"),),
-    "crank_1": (("O2", "O3", "crank_radius"),),
-    "crank_2": (("O5", "O4", "crank_radius"),),
-    "coupler": (("O3", "O4", "structure_radius"),),
-    "intermediate": (("O6", "O7", "phalanx_radius"),),
-    "distal": (("O7", "tip", "phalanx_radius"), ("O7", "P8", "transmission_radius")),
-    "cross_1": (),
-    "cross_6": (),
-    "lever": (("P2", "P3", "transmission_radius"), ("P2", "P9", "transmission_radius")),
-    "five_bar_coupler": (("P3", "P4", "transmission_radius"),),
-    "rocker": (("P5", "P4", "transmission_radius"), ("P5", "P7", "transmission_radius")),
-    "rssr_rod": (("P7", "P8", "transmission_radius"),),
-    "actuator_cylinder": (("P11", "P10", "actuator_radius"),),
-    "actuator_rod": (("P9", "P10", "transmission_radius"),),
-}
-#: Hub spheres (point per link) of radius ``hub_radius``.
-LINK_HUBS: dict[str, tuple[str, ...]] = {
-    "cross_1": ("P1",),
-    "cross_6": ("P6",),
-    "proximal": ("P1",),
-    "distal": ("tip",),
-}
-#: The links that touch an object (they carry S1..S4) and the palm: the only geoms that collide,
-#: and only with the world (not with each other: the linkage's links overlap at their joints).
-CONTACT_LINKS = ("crank_1", "crank_2", "intermediate", "distal")
 #: Which contact point each contact link carries.
 CONTACT_POINTS = {"crank_1": "S1", "crank_2": "S2", "intermediate": "S3", "distal": "S4"}
 
@@ -203,9 +174,6 @@ class HandModelSettings:
     modelling choice, stated here once.
 
     Attributes:
-        phalanx_radius .. hub_radius: radii of the solids (mm), the app's drawing sizes
-            (``app/hand_meshes.py: LinkDrawing``); with :data:`DENSITY_KG_PER_M3` they give the
-            masses (a phalanx weighs about 8 g).
         spring_stiffness: return springs on (theta1, theta2, theta6, theta7), N mm/rad, rest at
             the exported pose. Default 0 on theta1 (the actuator drives it) and 10 N mm/rad on
             the others: 0.01 N m/rad, a small torsion spring; with f10 = 1 N (the core's unit
@@ -219,9 +187,6 @@ class HandModelSettings:
             larger gain, e.g. 0.2, makes MuJoCo's semi-implicit Euler step unstable).
         armature: rotor inertia added to every hinge and ball, kg mm^2 (numerical conditioning
             of the light transmission links).
-        theta1_flexion: (low, high) rad from home: the joint stops of theta1 (HandParams fixes
-            theta1 at home for its IK and gives it no range). Default (-90, 90) deg: d0 stays
-            above 100 mm over it for Table 1, far from the actuator's P9 = P11 singularity.
         actuator_stiffness: position servo gain, N/mm of d0 error (1 N/mm: 70 times the return
             springs reflected onto d0, so the servo lags its target by about 1 %).
         max_force: N: the force actuator's control range [0, max_force] and the position
@@ -232,18 +197,11 @@ class HandModelSettings:
         equality_impedance: MuJoCo's solimp (dmin, dmax) of the loop closures.
     """
 
-    phalanx_radius: float = 4.5
-    crank_radius: float = 4.0
-    structure_radius: float = 3.0
-    transmission_radius: float = 1.3
-    actuator_radius: float = 2.4
-    hub_radius: float = 3.5
     spring_stiffness: tuple[float, float, float, float] = (0.0, 10.0, 10.0, 10.0)
     joint_damping: float = 2.0
     passive_damping: float = 0.01
     actuator_damping: float = 0.05
     armature: float = 1.0
-    theta1_flexion: tuple[float, float] = (-0.5 * math.pi, 0.5 * math.pi)
     actuator_stiffness: float = 1.0
     max_force: float = 10.0
     axis_point_offset: float = 10.0
@@ -253,8 +211,7 @@ class HandModelSettings:
 
     def __post_init__(self) -> None:
         for name in (
-            "phalanx_radius", "crank_radius", "structure_radius", "transmission_radius",
-            "actuator_radius", "hub_radius", "actuator_stiffness", "max_force",
+            "actuator_stiffness", "max_force",
             "axis_point_offset", "timestep", "equality_timeconst",
         ):  # fmt: skip
             value = as_finite_scalar(f"HandModelSettings.{name}", getattr(self, name))
@@ -271,12 +228,6 @@ class HandModelSettings:
             raise ValueError(
                 "HandModelSettings.spring_stiffness must be 4 values >= 0 (N mm/rad, for theta1, "
                 f"theta2, theta6, theta7); got {self.spring_stiffness!r}"
-            )
-        low, high = (float(v) for v in self.theta1_flexion)
-        if not (low <= 0.0 <= high and math.isfinite(low) and math.isfinite(high)):
-            raise ValueError(
-                "HandModelSettings.theta1_flexion must be (low, high) rad with low <= 0 <= high "
-                f"(home inside); got {self.theta1_flexion!r}"
             )
         low, high = (float(v) for v in self.equality_impedance)
         if not 0.0 < low <= high < 1.0:
@@ -687,11 +638,9 @@ def _home_value(home: _Pose, finger: int, joint_name: str) -> float:
     return float(home.q[finger, NAMED_JOINTS[joint_name]])
 
 
-def _joint_ranges(hand: HandParams, settings: HandModelSettings) -> np.ndarray:
-    """(4, 2) rad: the model's ranges of theta1 (settings), theta2, theta6, theta7 (hand)."""
-    limits = np.array(hand.joint_limits)
-    limits[0] = limits[0, 0] + np.asarray(settings.theta1_flexion, dtype=float)
-    return limits
+def _joint_ranges(hand: HandParams) -> np.ndarray:
+    """(4, 2) rad: the model's joint ranges: the hand's joint stops, ``HandParams.joint_limits``."""
+    return np.array(hand.joint_limits)
 
 
 def _check_q(q: object, hand: HandParams, settings: HandModelSettings) -> np.ndarray:
@@ -700,17 +649,13 @@ def _check_q(q: object, hand: HandParams, settings: HandModelSettings) -> np.nda
     q = as_float_array("q", q, (FINGER_COUNT, 4))
     if q.shape != (FINGER_COUNT, 4):
         raise ValueError(f"q must have shape (3, 4), one pose per finger; got shape {q.shape}")
-    limits = _joint_ranges(hand, settings)
+    limits = _joint_ranges(hand)
     names = ("theta1", "theta2", "theta6", "theta7")
     for i in range(FINGER_COUNT):
         for j in range(4):
             low, high = limits[j]
             if not low - 1e-12 <= q[i, j] <= high + 1e-12:
-                rule = (
-                    "home + HandModelSettings.theta1_flexion"
-                    if j == 0
-                    else "HandParams.joint_limits"
-                )
+                rule = "HandParams.joint_limits"
                 raise ValueError(
                     f"q[{i}, {j}] ({names[j]} of finger {i}) = {q[i, j]!r} rad must lie within "
                     f"[{low!r}, {high!r}] rad ({rule}: the model's joint range)"
@@ -753,7 +698,7 @@ def hand_mjcf(
     * keyframes ``home`` and the grasp presets ``neutral``, ``cylindrical``, ``spherical``.
 
     Joint ranges: theta2 within ``hand.theta2_range``, theta6 and theta7 within the flexion
-    limits (:attr:`HandParams.joint_limits`), theta1 within home + ``settings.theta1_flexion``
+    limits (:attr:`HandParams.joint_limits`, theta1 included)
     (the hand fixes theta1 only for its IK). Gravity is MuJoCo's default, -9.81 m/s^2 along
     -z of the palm frame.
 
@@ -783,7 +728,7 @@ def hand_mjcf(
     if actuator not in ("position", "force"):
         raise ValueError(f"actuator must be 'position' or 'force'; got {actuator!r}")
     q = _check_q(q, hand, settings)
-    ranges = _joint_ranges(hand, settings)
+    ranges = _joint_ranges(hand)
     s = settings
     pose = _pose(q, hand)
     home_q = np.tile(home_configuration(hand.finger), (FINGER_COUNT, 1))
@@ -955,29 +900,22 @@ def _add_geoms(
 ) -> None:
     frame = pose.frames[finger, LINK_NAMES.index(link)]
     contact = link in CONTACT_LINKS
-    count = 0
-    for a, b, radius_field in LINK_SEGMENTS[link]:
+    for count, (a, b, radius) in enumerate(LINK_CAPSULES.get(link, ())):
         start = _local(frame, _point(pose, finger, a, 0.0)) * M_PER_MM
         end = _local(frame, _point(pose, finger, b, 0.0)) * M_PER_MM
-        if np.linalg.norm(end - start) < 1e-9:
-            continue
-        attributes = {
-            "name": f"{prefix}{link}_{count}", "type": "capsule",
-            "size": _m(getattr(s, radius_field)), "fromto": f"{_vec(start)} {_vec(end)}",
-        }  # fmt: skip
+        if np.linalg.norm(end - start) < 1e-9:  # a hub: the capsule of a point is a sphere
+            attributes = {
+                "name": f"{prefix}{link}_{count}", "type": "sphere", "size": _m(radius),
+                "pos": _vec(start),
+            }  # fmt: skip
+        else:
+            attributes = {
+                "name": f"{prefix}{link}_{count}", "type": "capsule", "size": _m(radius),
+                "fromto": f"{_vec(start)} {_vec(end)}",
+            }  # fmt: skip
         if contact:
             attributes["class"] = "contact"
         _sub(body, "geom", **attributes)
-        count += 1
-    for point in LINK_HUBS.get(link, ()):
-        attributes = {
-            "name": f"{prefix}{link}_{count}", "type": "sphere", "size": _m(s.hub_radius),
-            "pos": _vec(_local(frame, _point(pose, finger, point, 0.0)) * M_PER_MM),
-        }  # fmt: skip
-        if contact:
-            attributes["class"] = "contact"
-        _sub(body, "geom", **attributes)
-        count += 1
 
 
 def _xml_order() -> list[TreeJoint]:

@@ -227,11 +227,9 @@ def test_hand_mjcf_names_joints_as_documented() -> None:
             assert model.joint(f"finger{i}_{ball}").type == mujoco.mjtJoint.mjJNT_BALL
         assert model.actuator(f"finger{i}_f10").gear[0] == -1.0
     limits = HAND.joint_limits
-    for index, name in ((1, "theta2"), (2, "theta6"), (3, "theta7")):
+    for index, name in enumerate(("theta1", "theta2", "theta6", "theta7")):
         joint = model.joint(f"finger2_{name}")
         np.testing.assert_allclose(model.jnt_range[joint.id], limits[index], atol=0.0)
-    theta1 = model.joint("finger2_theta1")
-    np.testing.assert_allclose(model.jnt_range[theta1.id], HOME[0] + np.radians([-90, 90]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -248,12 +246,9 @@ def test_home_export_is_the_home_pose_to_rounding() -> None:
 
 
 def _random_q(rng: np.random.Generator) -> np.ndarray:
-    """A hand pose with theta2, theta6, theta7 within HandParams.joint_limits and theta1 (which
-    HandParams fixes at home for the IK only) within home +- 30 deg."""
+    """A hand pose within HandParams.joint_limits (every joint's stops)."""
     limits = HAND.joint_limits
-    q = rng.uniform(limits[:, 0], limits[:, 1], size=(3, 4))
-    q[:, 0] = HOME[0] + rng.uniform(-math.radians(30), math.radians(30), size=3)
-    return q
+    return rng.uniform(limits[:, 0], limits[:, 1], size=(3, 4))
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -295,7 +290,7 @@ def test_bad_requests_raise_with_the_rule() -> None:
         hand_mjcf(q=q)
     q = np.tile(HOME, (3, 1))
     q[2, 0] = HOME[0] + 2.0
-    with pytest.raises(ValueError, match=r"q\[2, 0\].*theta1_flexion"):
+    with pytest.raises(ValueError, match=r"q\[2, 0\].*HandParams.joint_limits"):
         hand_mjcf(q=q)
     q = np.tile(HOME, (3, 1))
     q[0, 0] = np.nan

@@ -7,9 +7,9 @@ Run from the repository root::
 Not a test module (pytest does not collect ``bench_*.py``); the checks with thresholds are in
 ``tests/test_export.py``, whose helpers this script reuses. Printed:
 
-* over 100 random poses (theta2, theta6, theta7 within ``HandParams.joint_limits``, theta1 within
-  home +- 30 deg): the largest equality residual at qpos0, connect-site gap, fingertip and
-  contact-site distance to ``hand_pose`` (m) and named-joint error (rad);
+* over 100 random poses within ``HandParams.joint_limits``: the largest equality residual at
+  qpos0, connect-site gap, fingertip and contact-site distance to ``hand_pose`` (m) and
+  named-joint error (rad);
 * three pulling simulations (gravity off): the loop residuals while moving and at rest, and
   MuJoCo's rest pose beside the quasi-static equilibrium of the project's model;
 * the time to export and compile the hand, and MuJoCo steps per second, beside one
