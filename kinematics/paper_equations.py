@@ -47,6 +47,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinematics._rotations import rot_x, rot_y, rot_z
+
 __all__ = [
     "READINGS",
     "eq01_as_printed",
@@ -103,28 +105,6 @@ READINGS = ("A", "B")
 
 
 # ----------------------------------------------------------------------------------- helpers
-def _rx(t: np.ndarray) -> np.ndarray:
-    """Rot_x(t), right-handed, (..., 3, 3)."""
-    c, s = np.cos(t), np.sin(t)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1),
-                     np.stack([z, s, c], -1)], -2)  # fmt: skip
-
-
-def _ry(t: np.ndarray) -> np.ndarray:
-    """Rot_y(t), right-handed, (..., 3, 3)."""
-    c, s = np.cos(t), np.sin(t)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
-                     np.stack([-s, z, c], -1)], -2)  # fmt: skip
-
-
-def _rz(t: np.ndarray) -> np.ndarray:
-    """Rot_z(t), right-handed, (..., 3, 3)."""
-    c, s = np.cos(t), np.sin(t)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                     np.stack([z, z, o], -1)], -2)  # fmt: skip
 
 
 def _arr(x: object) -> np.ndarray:
@@ -280,7 +260,7 @@ def eq10_as_printed(rho_prime: object, alpha: float) -> np.ndarray:
 
 def _coupler(theta2, theta3, alpha, eta):
     """Rot_z(theta2) Rot_x(alpha) Rot_z(theta3) Rot_x(eta/2), the common prefix of Eqs 11-15."""
-    return _rz(_arr(theta2)) @ _rx(_arr(alpha)) @ _rz(_arr(theta3)) @ _rx(_arr(eta / 2))
+    return rot_z(_arr(theta2)) @ rot_x(_arr(alpha)) @ rot_z(_arr(theta3)) @ rot_x(_arr(eta / 2))
 
 
 def eq11_as_printed(theta2, theta3, theta6, alpha, eta, z1, k3, q3) -> np.ndarray:
@@ -288,7 +268,7 @@ def eq11_as_printed(theta2, theta3, theta6, alpha, eta, z1, k3, q3) -> np.ndarra
     Rot_y(theta6) Trans_z(k3) Trans_y(q3) [0 0 0 1]^t, in R2 (mm), ``(..., 3)``; rotations
     right-handed (Rot_x, Rot_z as Eqs 13 and 20 need them)."""
     k = _coupler(theta2, theta3, alpha, eta)
-    k6 = k @ _ry(_arr(theta6))
+    k6 = k @ rot_y(_arr(theta6))
     return -z1 * k[..., :, 2] + k3 * k6[..., :, 2] + q3 * k6[..., :, 1]
 
 
@@ -297,8 +277,8 @@ def eq12_as_printed(theta2, theta3, theta6, theta7, alpha, eta, z1, l2, k4, q4) 
     Rot_y(theta6) Trans_z(l2) Rot_y(theta7) Trans_z(k4) Trans_y(q4) [0 0 0 1]^t, in R2 (mm),
     ``(..., 3)``."""
     k = _coupler(theta2, theta3, alpha, eta)
-    k6 = k @ _ry(_arr(theta6))
-    k7 = k6 @ _ry(_arr(theta7))
+    k6 = k @ rot_y(_arr(theta6))
+    k7 = k6 @ rot_y(_arr(theta7))
     return -z1 * k[..., :, 2] + l2 * k6[..., :, 2] + k4 * k7[..., :, 2] + q4 * k7[..., :, 1]
 
 
@@ -325,13 +305,13 @@ def eq13_as_printed(theta2: object, alpha: float, eta: float) -> tuple[np.ndarra
 def eq14_as_printed(theta2, theta3, theta6, alpha, eta) -> np.ndarray:
     """Eq (14): [f3 1]^t = Rot_z(theta2) Rot_x(alpha) Rot_z(theta3) Rot_x(eta/2) Rot_y(theta6)
     [1 0 0 0]^t (unit, in R2), ``(..., 3)``."""
-    return (_coupler(theta2, theta3, alpha, eta) @ _ry(_arr(theta6)))[..., :, 0]
+    return (_coupler(theta2, theta3, alpha, eta) @ rot_y(_arr(theta6)))[..., :, 0]
 
 
 def eq15_as_printed(theta2, theta3, theta6, theta7, alpha, eta) -> np.ndarray:
     """Eq (15): [f4 1]^t = Rot_z(theta2) Rot_x(alpha) Rot_z(theta3) Rot_x(eta/2) Rot_y(theta6)
     Rot_y(theta7) [1 0 0 0]^t (unit, in R2), ``(..., 3)``."""
-    k = _coupler(theta2, theta3, alpha, eta) @ _ry(_arr(theta6)) @ _ry(_arr(theta7))
+    k = _coupler(theta2, theta3, alpha, eta) @ rot_y(_arr(theta6)) @ rot_y(_arr(theta7))
     return k[..., :, 0]
 
 

@@ -60,6 +60,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from kinematics._rotations import rot_x, rot_y, rot_z
 from kinematics.spherical_finger_params import SphericalFingerParams, home_angles
 
 __all__ = [
@@ -80,25 +81,6 @@ __all__ = [
 
 
 # ----------------------------------------------------------------------------- small helpers
-def _rx(t: np.ndarray) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1),
-                     np.stack([z, s, c], -1)], -2)  # fmt: skip
-
-
-def _ry(t: np.ndarray) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
-                     np.stack([-s, z, c], -1)], -2)  # fmt: skip
-
-
-def _rz(t: np.ndarray) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                     np.stack([z, z, o], -1)], -2)  # fmt: skip
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -546,8 +528,8 @@ def _eq11_12_14_15_phalanges(kf, theta6, theta7, p: SphericalFingerParams):
     Eqs 11, 14 hold.
     """
     phi7 = theta7 + p.delta7 - np.pi
-    k6 = kf @ _ry(theta6)
-    k7 = k6 @ _ry(phi7)
+    k6 = kf @ rot_y(theta6)
+    k7 = k6 @ rot_y(phi7)
     p6 = -(p.l1 * np.cos(p.eta / 2.0) / (2.0 * np.sin(p.alpha / 2.0))) * kf[..., :, 2]
     s3 = p6 + k6[..., :, 2] * p.k3 + k6[..., :, 1] * p.q3
     o7 = p6 + k6[..., :, 2] * p.l2
@@ -587,7 +569,7 @@ def _eq6_crank_normals(theta2, u4, u4_home, u5, n3_home, theta2_home, alpha):
     body-fixed crank normals make exactly the angles +-m1 of Eq 6 with the crank planes (test).
     Kind: printed error (Eq 19's f1, f2; Eq 6 holds).
     """
-    n1 = (_rz(theta2 - theta2_home) @ n3_home[:, None])[..., 0]
+    n1 = (rot_z(theta2 - theta2_home) @ n3_home[:, None])[..., 0]
 
     def frame(u4_):
         pp = (u4_ - np.cos(alpha) * u5) / np.sin(alpha)
@@ -765,12 +747,12 @@ def _chain_body(q: np.ndarray, p: SphericalFingerParams, sig_rssr: float, sig_fb
 
     def spherical(theta2):
         """u3, u4, coupler frame K = Rz(th2) Rx(alpha) Rz(th3) Rx(eta/2), theta3 (Eq 11, 13)."""
-        m = _rz(theta2) @ _rx(np.asarray(alpha))
+        m = rot_z(theta2) @ rot_x(np.asarray(alpha))
         theta3 = eq13_theta3(theta2, alpha, eta)
-        n = m @ _rz(theta3)
+        n = m @ rot_z(theta3)
         u3 = -m[..., :, 2]
-        u4 = -(n @ _rx(np.asarray(eta)))[..., :, 2]
-        k = n @ _rx(np.asarray(eta / 2.0))
+        u4 = -(n @ rot_x(np.asarray(eta)))[..., :, 2]
+        k = n @ rot_x(np.asarray(eta / 2.0))
         return u3, u4, k, m, theta3
 
     u3, u4, kf, mf, theta3 = spherical(th2)

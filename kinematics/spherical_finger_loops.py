@@ -283,6 +283,33 @@ def five_bar_plane(four_bar: SphericalFourBar, k: FingerConstants, m: SimpleName
     return FiveBarPlane(v, cross(k.c_hat1, v), cross(four_bar.z_c, v), size / k.z1**2)
 
 
+def crank_circle(
+    pivot: Vec,
+    u: Vec,
+    w: Vec,
+    partner: Vec,
+    arm: float,
+    rod: float,
+    sigma: float,
+    m: SimpleNamespace,
+) -> tuple[Vec, Any, Any]:
+    """Close a crank and a rod: the crank point X = pivot + arm (cos x u + sin x w) (u, w
+    orthonormal in the crank's plane) with |X - partner| = rod, on root ``sigma``.
+
+    With d = pivot - partner: A cos x + B sin x = K, A = 2 arm d . u, B = 2 arm d . w,
+    K = rod^2 - arm^2 - |d|^2 (:func:`solve_closure`). Returns (unit crank direction, the
+    closure's discriminant, A^2 + B^2). Written out component by component: it runs twice per
+    evaluation (the RSSR and the five-bar), the hot path of a one-pose evaluation.
+    """
+    (cx, cy, cz), (wx, wy, wz) = u, w
+    dx, dy, dz = pivot[0] - partner[0], pivot[1] - partner[1], pivot[2] - partner[2]
+    cos_x, sin_x, disc, r2 = solve_closure(
+        2.0 * arm * (dx * cx + dy * cy + dz * cz), 2.0 * arm * (dx * wx + dy * wy + dz * wz),
+        rod**2 - arm**2 - (dx * dx + dy * dy + dz * dz), sigma, m,
+    )  # fmt: skip
+    return (cos_x * cx + sin_x * wx, cos_x * cy + sin_x * wy, cos_x * cz + sin_x * wz), disc, r2
+
+
 class Rssr(NamedTuple):
     """Loop 2, the RSSR (P5, P7, P8, O7): the rocker at P5 = P6 carrying P7 and P4."""
 
@@ -311,21 +338,11 @@ def rssr(
     paper's senses; see the errata).
     """
     p = params
-    (cx, cy, cz), (wx, wy, wz), (px, py, pz) = four_bar.z_c, plane.w6, four_bar.p6
-    p8 = fingers.p8
-    dx, dy, dz = px - p8[0], py - p8[1], pz - p8[2]
-    a2 = p.a2
-    cos5, sin5, disc, r2 = solve_closure(
-        2.0 * a2 * (dx * cx + dy * cy + dz * cz), 2.0 * a2 * (dx * wx + dy * wy + dz * wz),
-        p.b2**2 - a2**2 - (dx * dx + dy * dy + dz * dz), sigma, m,
-    )  # fmt: skip
-    e7 = (cos5 * cx + sin5 * wx, cos5 * cy + sin5 * wy, cos5 * cz + sin5 * wz)
+    e7, disc, r2 = crank_circle(
+        four_bar.p6, four_bar.z_c, plane.w6, fingers.p8, p.a2, p.b2, sigma, m
+    )
     e4 = turn_in_plane(e7, plane.v, p.rocker_angle)
-    c1 = p.c1
-    return Rssr(
-        e7, (px + a2 * e7[0], py + a2 * e7[1], pz + a2 * e7[2]),
-        (px + c1 * e4[0], py + c1 * e4[1], pz + c1 * e4[2]), disc, r2,
-    )  # fmt: skip
+    return Rssr(e7, along(four_bar.p6, p.a2, e7), along(four_bar.p6, p.c1, e4), disc, r2)
 
 
 class FiveBar(NamedTuple):
@@ -355,21 +372,9 @@ def five_bar(
     closure in the five-bar's own angles (Eq 51 prints l1 where |P2 P5| = l1', Eq 41, is meant).
     """
     p = params
-    (ox, oy, oz), (cx, cy, cz), (wx, wy, wz) = k.p1, k.c_hat1, plane.w1
-    p4 = rocker.p4
-    dx, dy, dz = ox - p4[0], oy - p4[1], oz - p4[2]
-    a1 = p.a1
-    cos2, sin2, disc, r2 = solve_closure(
-        2.0 * a1 * (dx * cx + dy * cy + dz * cz), 2.0 * a1 * (dx * wx + dy * wy + dz * wz),
-        p.b1**2 - a1**2 - (dx * dx + dy * dy + dz * dz), sigma, m,
-    )  # fmt: skip
-    e3 = (cos2 * cx + sin2 * wx, cos2 * cy + sin2 * wy, cos2 * cz + sin2 * wz)
+    e3, disc, r2 = crank_circle(k.p1, k.c_hat1, plane.w1, rocker.p4, p.a1, p.b1, sigma, m)
     e9 = turn_in_plane(e3, plane.v, p.lever_angle)
-    a0 = p.a0
-    return FiveBar(
-        e3, (ox + a1 * e3[0], oy + a1 * e3[1], oz + a1 * e3[2]),
-        (ox + a0 * e9[0], oy + a0 * e9[1], oz + a0 * e9[2]), disc, r2,
-    )  # fmt: skip
+    return FiveBar(e3, along(k.p1, p.a1, e3), along(k.p1, p.a0, e9), disc, r2)
 
 
 def palm_point_in_f(k: FingerConstants, theta1: Any, m: SimpleNamespace) -> Vec:
@@ -645,6 +650,7 @@ __all__ = [
     "SphericalFourBar",
     "actuator_length",
     "assemble_at_home",
+    "crank_circle",
     "crank_contacts",
     "crank_normals",
     "evaluate_chain",
