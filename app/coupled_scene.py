@@ -2,12 +2,17 @@
 
 Everything here is drawn under the scene node ``/coupled`` whose origin is the finger's base
 (the q0 axis at the base). Scene lengths are metres: core millimetres are converted once, in
-:mod:`app.units`.
+:mod:`app.units`. The target is shared (one gizmo for everyone); the workspace cloud is a
+person's own (:mod:`app.session`).
+
+The compared solver's pose (the "ghost") is a translucent amber copy whose meshes are inflated
+by :data:`GHOST_INFLATE_M` along their normals: where both solvers agree the ghost is a thin
+shell around the finger, never a surface at the same depth (which z-fights).
 """
 
 from __future__ import annotations
 
-from functools import partial
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +34,9 @@ COLOUR_NOT_REACHED = (235, 120, 20)
 COLOUR_MISS_LINE = (235, 120, 20)
 COLOUR_WORKSPACE = (120, 150, 200)
 #: The compared solver's pose: translucent amber (RGBA, 0-1).
-COLOUR_GHOST = (0.95, 0.65, 0.2, 0.45)
+COLOUR_GHOST = (0.95, 0.65, 0.2, 0.4)
+#: The ghost's meshes are this much larger than the finger's, along their normals (m).
+GHOST_INFLATE_M = 0.0012
 
 
 def coupled_urdf_path(parameter_set: str) -> Path:
@@ -37,14 +44,26 @@ def coupled_urdf_path(parameter_set: str) -> Path:
     return ASSETS / "coupled_finger" / parameter_set / "coupled_finger.urdf"
 
 
-def load_coupled_urdf(parameter_set: str) -> yourdfpy.URDF:
+def load_coupled_urdf(parameter_set: str, inflate_m: float = 0.0) -> yourdfpy.URDF:
+    """The committed URDF, its visual meshes optionally inflated by ``inflate_m`` (m)."""
     path = coupled_urdf_path(parameter_set)
-    return yourdfpy.URDF.load(
+    urdf = yourdfpy.URDF.load(
         str(path),
         build_scene_graph=True,
         load_meshes=True,
         filename_handler=partial(yourdfpy.filename_handler_magic, dir=str(path.parent)),
     )
+    if inflate_m:
+        for mesh in urdf.scene.geometry.values():
+            mesh.vertices = mesh.vertices + inflate_m * mesh.vertex_normals
+    return urdf
+
+
+@lru_cache(maxsize=4)
+def workspace_points_m(parameter_set: str) -> np.ndarray:
+    """(N, 3) float32 m: fingertip positions reachable within the joint limits (seeded)."""
+    points = sample_workspace(COUPLED_PARAMETER_SETS[parameter_set], n=6000, seed=0)
+    return mm_to_scene(points).astype(np.float32)
 
 
 class CoupledFingerScene:
@@ -81,7 +100,9 @@ class CoupledFingerScene:
             self._ghost_frames[parameter_set] = server.scene.add_frame(
                 node, show_axes=False, visible=False
             )
-            self._ghost_models[parameter_set] = load_coupled_urdf(parameter_set)
+            self._ghost_models[parameter_set] = load_coupled_urdf(
+                parameter_set, inflate_m=GHOST_INFLATE_M
+            )
             self._ghosts[parameter_set] = ViserUrdf(
                 server,
                 self._ghost_models[parameter_set],
@@ -107,14 +128,7 @@ class CoupledFingerScene:
             thickness_units="screen",
             visible=False,
         )
-        self.workspace = server.scene.add_point_cloud(
-            f"{root}/workspace",
-            points=np.zeros((1, 3), dtype=np.float32),
-            colors=COLOUR_WORKSPACE,
-            point_size=0.0015,
-            visible=False,
-        )
-        self._workspace_set: str | None = None
+        self.base_position_m = np.asarray(base_position_m, dtype=float)
         self.show(view)
 
     @property
@@ -135,12 +149,12 @@ class CoupledFingerScene:
         """Show or hide the finger (all parameter sets' nodes follow the current one)."""
         self.base_frame.visible = visible
 
-    def set_workspace_visible(self, visible: bool, view: CoupledFingerView) -> None:
-        if visible and self._workspace_set != view.inputs.parameter_set:
-            points = sample_workspace(view.inputs.params, n=6000, seed=0)
-            self.workspace.points = mm_to_scene(points).astype(np.float32)
-            self._workspace_set = view.inputs.parameter_set
-        self.workspace.visible = visible
+    def bounds_m(self, view: CoupledFingerView) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) (3,) m in the scene frame: a box holding the finger's reachable
+        workspace and its base (for framing the camera)."""
+        points = workspace_points_m(view.inputs.parameter_set).astype(float)
+        points = np.vstack([points, np.zeros((1, 3))]) + self.base_position_m
+        return points.min(axis=0), points.max(axis=0)
 
     def show(self, view: CoupledFingerView) -> None:
         """Push ``view`` to the scene: finger pose, gizmo, marker colour, miss line."""
@@ -167,5 +181,3 @@ class CoupledFingerScene:
             tip_m = mm_to_scene(forward_kinematics(q, view.inputs.params))
             self.miss_line.points = np.stack([tip_m, target_m])[None].astype(np.float32)
             self.miss_line.visible = True
-        if self.workspace.visible:
-            self.set_workspace_visible(True, view)

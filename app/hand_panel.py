@@ -1,54 +1,60 @@
-"""GUI panels for the spatial hand: pose, target, forces, teaching, design and stability map.
+"""One person's GUI for the spatial hand: pose, readout, stability map, grasp, target, design.
 
-Callbacks only change the review state (:class:`app.state.ReviewState`); :meth:`HandPanel.show`
-writes a view back to the widgets. Angles are degrees here and radians in the state (the
-conversion is :mod:`app.units`). Writing a widget from Python fires its callback in viser, so
-``show`` raises a per-thread guard that the callbacks check.
+Built on a client's own GUI (``client.gui``) by :class:`app.session.Session`: what a person
+selects (the finger their sliders drive, the map's force) and types stays theirs, while the pose
+and the design they change are the shared review state. Callbacks only change the state (or the
+person's view options); :meth:`HandPanel.show` writes a view back to the widgets. Writing a
+widget from Python fires its callbacks in viser, so ``show`` raises a per-thread guard that the
+callbacks check.
+
+Sliders are live (a drag is a continuous change); every box a person types a number into is a
+text box read only when committed (Enter or the form's button) and parsed by
+:mod:`app.inputs`. With all three fingers selected each slider shows the *mean* of the three
+values and moves every finger by the same step (their differences, e.g. a grasp preset's spread,
+are kept); the table shows each finger's own values.
 """
 
 from __future__ import annotations
 
+import html
 import threading
+from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
 
-from .colours import LEGEND_HTML, sign_word
-from .errors import guarded
-from .hand_state import GRASP_CHOICES, HandView
-from .stability_image import StabilityPicture, render_stability_picture
-from .state import EDITABLE_DESIGN_FIELDS, ReviewState
-from .units import deg, rad
+from kinematics.hand import GRASP_PRESETS
 
-_SIGN_MARK = {
-    "pushes (holds)": "(+ holds)",
-    "pulls (ejects)": "(− ejects)",
-    "≈ 0": "(≈ 0)",
-    "undefined": "",
-}
-JOINTS = ("theta1", "theta2", "theta6", "theta7")
+from .colours import LEGEND_HTML, css, sign_word, status_words
+from .design_panel import DesignPanel
+from .errors import guarded
+from .hand_state import GRASP_CHOICES, JOINTS, HandView
+from .inputs import BoxRange, InputRefused, parse_in_range
+from .stability_image import MapPicture, MapRequest
+from .units import deg, fixed, rad, signed
+
+if TYPE_CHECKING:
+    from .session import Session
+
+_SIGN_MARK = {"pushes (holds)": "holds", "pulls (ejects)": "ejects", "≈ 0": "≈ 0"}
 JOINT_LABELS = {
     "theta1": "θ1 proximal (°)",
     "theta2": "θ2 spherical (°)",
     "theta6": "θ6 intermediate (°)",
     "theta7": "θ7 distal (°)",
 }
-FINGER_LABELS = {"all": "all three", "1": "finger 1", "2": "finger 2", "3": "finger 3"}
-DESIGN_LABELS = {
-    "alpha": ("α crank arc (°)", "deg"),
-    "eta": ("η ground/coupler arc (°)", "deg"),
-    "l1": ("l1 crank chord (mm)", "mm"),
-    "l2": ("l2 intermediate (mm)", "mm"),
-    "l3": ("l3 distal (mm)", "mm"),
-    "a0": ("a0 lever |O1P9| (mm)", "mm"),
-    "a1": ("a1 five-bar crank (mm)", "mm"),
-    "a2": ("a2 RSSR crank (mm)", "mm"),
-    "b1": ("b1 five-bar rod (mm)", "mm"),
-    "b2": ("b2 RSSR rod (mm)", "mm"),
-    "c0": ("c0 palm |O1P11| (mm)", "mm"),
-    "c1": ("c1 rocker arm (mm)", "mm"),
-    "c2": ("c2 distal arm (mm)", "mm"),
+#: Slider labels with all three fingers selected (the slider is their mean).
+JOINT_LABELS_ALL = {
+    "theta1": "θ1 mean of 3 (°)",
+    "theta2": "θ2 mean of 3 (°)",
+    "theta6": "θ6 mean of 3 (°)",
+    "theta7": "θ7 mean of 3 (°)",
 }
+FINGER_LABELS = {"all": "all three", "1": "finger 1", "2": "finger 2", "3": "finger 3"}
+#: What the actuator force box accepts (N).
+F10_RANGE = BoxRange(0.0, 1000.0, low_open=True, why="the actuator pulls, at most 1000 N")
+#: What the fingertip target boxes accept (mm, palm frame).
+TARGET_RANGE = BoxRange(-400.0, 400.0, why="within 400 mm of the palm centre on each axis")
 
 TEACHING_MARKDOWN = """
 **What you see.** Each spatial finger is driven by one actuator (the rod between the palm and
@@ -61,286 +67,423 @@ four-bar and RSSR transmission then share the one actuator force among the phala
 f = J⁻ᵀ T⁻ᵀ t at S1..S4 (S1, S2 on the two spherical links, S3 intermediate, S4 distal).
 Green: that phalanx pushes on the object. Red: it would have to pull, so it loses contact and
 the object is ejected. A grasp is stable only when all four are green. Move θ2 or θ6 and watch
-a colour flip; the map below shows where.
+a colour flip; the map shows where, for the θ1 and θ7 of the finger you selected.
+
+**Impossible poses** are not graded: a joint past its stop (brown) or links that collide
+(magenta, with the pair named) is not a grasp, and a nearly locked transmission (violet) gives
+forces too unreliable to show.
 """
 
 
-def forces_markdown(view: HandView) -> str:
-    """A table of f1..f4 (N) with their signs for the selected finger(s)."""
-    inputs = view.inputs
-    fingers = inputs.selected_indices
-    oks = [bool(view.forces.ok[i]) for i in fingers]
-    forces = [np.asarray(view.forces.f[i], dtype=float) for i in fingers]
-    header = " | ".join(f"finger {i + 1}" for i in fingers)
-    lines = [f"| force | {header} |", "|---|" + "---:|" * len(fingers)]
+def _finger_title(i: int) -> str:
+    return f"finger {i + 1}"
+
+
+#: Short words for a finger's grasp in the readout table.
+_SHORT_STATUS = {
+    "singular": "singular",
+    "cannot_assemble": "cannot assemble",
+    "near_singular": "near singular",
+    "interference": "interference",
+    "outside_joint_limits": "past a stop",
+}
+
+
+def verdict(view: HandView, finger: int) -> str:
+    """A few words: the finger's grasp ("stable", "not stable: f3 ejects"), or its status."""
+    status = view.statuses[finger]
+    if status != "ok":
+        return _SHORT_STATUS.get(status, status.replace("_", " "))
+    if not bool(view.forces.ok[finger]):
+        return "no force defined"
+    f = np.asarray(view.forces.f[finger], dtype=float)
+    if np.all(f > 0.0):
+        return "stable"
+    ejecting = [f"f{k + 1}" for k in range(4) if f[k] < 0.0]
+    if not ejecting:
+        return "on the edge"
+    return f"{', '.join(ejecting)} eject" + ("s" if len(ejecting) == 1 else "")
+
+
+def status_line(view: HandView, finger: int) -> str:
+    """One line for a finger whose pose is not a valid grasp: its status in words and why
+    (e.g. the pair of links that interfere); "" for a valid one."""
+    status = view.statuses[finger]
+    if status == "ok" and bool(view.forces.ok[finger]):
+        return ""
+    reason = view.reasons[finger] if status != "ok" else str(view.forces.reason[finger])
+    words = status_words(status) if status != "ok" else "no force defined"
+    return f"<b>{_finger_title(finger)}: {html.escape(words)}</b>" + (
+        f" — {html.escape(reason)}" if reason else ""
+    )
+
+
+def force_text(view: HandView, finger: int, k: int, words: bool = True) -> str:
+    """f_k of a finger as the readout shows it ("+0.0145 N holds"), or "—" when the pose is not
+    a valid grasp (no number is shown for it)."""
+    if not view.forces_shown(finger):
+        return "—"
+    value = float(view.forces.f[finger, k])
+    if not words:
+        return f"{signed(value, 4)} N"
+    mark = _SIGN_MARK.get(sign_word(value, True, view.inputs.f10), "")
+    return f"{signed(value, 4)} N {mark}"
+
+
+def _swatch(rgb) -> str:
+    return (
+        '<span style="display:inline-block;width:9px;height:9px;border-radius:2px;'
+        f'margin-right:4px;background:{css(tuple(rgb))}"></span>'
+    )
+
+
+def readout_html(
+    view: HandView, fingers: tuple[int, ...], colours: list[list[tuple[int, int, int]]]
+) -> str:
+    """The readout: a table of (several fingers) each finger's joints, f1..f4 in N with the
+    scene's colour of each contact, and each finger's grasp verdict; then one line per finger
+    whose pose is not a valid grasp, saying why."""
+    cell = 'style="text-align:right;padding:0 2px;white-space:nowrap"'
+    head = "".join(f"<th {cell}>{_finger_title(i)}</th>" for i in fingers)
+    rows = [f"<tr><th></th>{head}</tr>"]
+    if len(fingers) > 1:
+        q = view.inputs.q_array
+        for index, joint in enumerate(JOINTS):
+            cells = "".join(f"<td {cell}>{fixed(deg(q[i, index]), 1)}°</td>" for i in fingers)
+            rows.append(f"<tr><td>θ{joint[-1]}</td>{cells}</tr>")
     for k in range(4):
-        cells = []
-        for ok, f in zip(oks, forces, strict=True):
-            if not ok:
-                cells.append("—")
-            else:
-                cells.append(f"{f[k]:+.4f} N {_SIGN_MARK[sign_word(f[k], ok, inputs.f10)]}")
-        lines.append(f"| f{k + 1} | " + " | ".join(cells) + " |")
-    verdicts = []
-    for i, ok, f in zip(fingers, oks, forces, strict=True):
-        if not ok:
-            verdicts.append(f"finger {i + 1}: _{view.forces.status[i]}_ ({view.forces.reason[i]})")
-        elif np.all(f > 0.0):
-            verdicts.append(f"finger {i + 1}: **stable** (all f_i > 0)")
-        else:
-            verdicts.append(f"finger {i + 1}: not stable")
-    lines += ["", "  \n".join(verdicts), ""]
-    if view.target is not None:
-        result = view.target
-        lines += [
-            f"target: **{str(result.status).replace('_', ' ')}**, tip error "
-            f"{float(result.tip_error):.3g} mm ({int(result.iterations)} iterations)",
-        ]
-        if str(result.reason):
-            lines.append(f"_{result.reason}_")
-    return "\n".join(lines)
+        cells = "".join(
+            f"<td {cell}>{_swatch(colours[i][k]) if colours[i] else ''}"
+            f"{force_text(view, i, k, words=len(fingers) == 1)}</td>"
+            for i in fingers
+        )
+        rows.append(f"<tr><td>f{k + 1}</td>{cells}</tr>")
+    cells = "".join(f"<td {cell}><b>{verdict(view, i)}</b></td>" for i in fingers)
+    rows.append(f"<tr><td>grasp</td>{cells}</tr>")
+    lines = [line for line in (status_line(view, i) for i in fingers) if line]
+    notes = "".join(f'<div style="margin-top:2px">{line}</div>' for line in lines)
+    return (
+        '<div class="fv-readout" style="font-size:0.8em;line-height:1.3;padding:0 0.75em">'
+        '<table style="width:100%;border-collapse:collapse">'
+        + "".join(rows)
+        + f"</table>{notes}</div>"
+    )
+
+
+def target_markdown(result) -> str:
+    """The fingertip target's outcome: status, tip error, and the reason on its own line."""
+    status = str(result.status).replace("_", " ")
+    text = f"target: **{status}**, tip error {float(result.tip_error):.3g} mm"
+    if int(result.iterations) > 0:
+        text += f" after {int(result.iterations)} refining iterations"
+    if str(result.reason):
+        text += f"  \n_{result.reason}_"
+    return text
 
 
 class HandPanel:
-    """The hand's folders in the GUI."""
+    """The hand's folders in one person's GUI."""
 
-    def __init__(self, server: viser.ViserServer, state: ReviewState) -> None:
-        self.server = server
-        self.state = state
+    def __init__(self, session: Session, gui: viser.GuiApi) -> None:
+        self.session = session
+        self.gui = gui
+        self.state = session.app.state
         self._local = threading.local()
-        self._pictures: dict[tuple[int, int], StabilityPicture] = {}
-        self._last_marker: tuple | None = None
-        view = state.hand
-        gui = server.gui
+        self._shown_marker: str | None = None
+        self._shown_picture: MapPicture | None = None
+        self._target_shown: tuple[str, str, str] | None = None
+        self._limits_shown: dict[str, tuple[float, float]] = {}
+        view = self.state.hand
+        tell = session.tell
+        who = session.who
         restore = self._restore
+
+        def guard(what: str, restore_after: bool = True):
+            return guarded(what, tell, restore if restore_after else None, who=who)
+
         with gui.add_folder("Spatial hand (Hamon et al.)"):
             self.finger = gui.add_dropdown(
                 "Finger",
                 options=tuple(FINGER_LABELS.values()),
-                initial_value=FINGER_LABELS[view.inputs.selected],
-                hint="which finger the sliders and the fingertip target drive",
+                initial_value=FINGER_LABELS[session.selected],
+                hint="which finger your sliders, map and fingertip target drive (yours only)",
             )
             self.sliders: dict[str, viser.GuiSliderHandle] = {}
             for joint in JOINTS:
                 low, high = view.design_data.slider_ranges[joint]
-                value = float(
-                    view.inputs.q_array[view.inputs.selected_indices[0], JOINTS.index(joint)]
-                )
                 self.sliders[joint] = gui.add_slider(
-                    JOINT_LABELS[joint],
+                    JOINT_LABELS_ALL[joint] if session.selected == "all" else JOINT_LABELS[joint],
                     min=round(deg(low), 1),
                     max=round(deg(high), 1),
                     step=0.1,
-                    initial_value=float(np.clip(round(deg(value), 1), deg(low), deg(high))),
+                    initial_value=round(deg(low), 1),
+                    hint="within the joint's stops; with all three fingers: their mean, moving "
+                    "every finger by the same step",
                 )
-            self.f10 = gui.add_number(
-                "f10 actuator (N)", view.inputs.f10, min=0.01, max=1000.0, step=0.1
-            )
-            self.grasp = gui.add_button_group("Grasp", options=GRASP_CHOICES)
-            self.reset = gui.add_button("Reset to home")
-            self.show_transmission = gui.add_checkbox("Show transmission", True)
-            self.show_spherical = gui.add_checkbox("Show spherical axes and arcs", True)
-            self.show_arrows = gui.add_checkbox("Show force arrows", True)
-            self.show_labels = gui.add_checkbox("Show force labels", False)
-            self.forces = gui.add_markdown(forces_markdown(view))
-            self.legend = gui.add_html(LEGEND_HTML)
-        with gui.add_folder("Fingertip target (selected finger)", expand_by_default=False):
-            self.target_hint = gui.add_markdown(
-                "Select finger 1, 2 or 3, then drag the gizmo at its fingertip or type x, y, z "
-                "(palm frame, mm): θ2, θ6, θ7 are solved for it, θ1 stays at home."
-            )
-            limits = {"min": -400.0, "max": 400.0, "step": 0.1}
-            self.target_x = gui.add_number("Tip x (mm)", 0.0, **limits)
-            self.target_y = gui.add_number("Tip y (mm)", 0.0, **limits)
-            self.target_z = gui.add_number("Tip z (mm)", 0.0, **limits)
-        with gui.add_folder("How it works", expand_by_default=False):
-            gui.add_markdown(TEACHING_MARKDOWN)
-        with gui.add_folder("Design (Table 1)", expand_by_default=False):
-            self.design: dict[str, viser.GuiNumberHandle] = {}
-            for name in EDITABLE_DESIGN_FIELDS:
-                label, unit = DESIGN_LABELS[name]
-                value = getattr(view.inputs.design, name)
-                shown = deg(value) if unit == "deg" else value
-                self.design[name] = gui.add_number(label, round(shown, 4), step=0.5)
-            self.design_note = gui.add_markdown(
-                "An invalid design is refused with a message naming the rule; the last valid "
-                "design stays on screen."
-            )
-        with gui.add_folder("Stability map (Figure 11)", expand_by_default=True):
+            self.forces = gui.add_html("")
+        with gui.add_folder("Stability map (Figure 11)"):
+            self.map_marker = gui.add_html("")
+            self.map_picture = gui.add_html("")
             self.map_force = gui.add_dropdown(
                 "Map of",
                 options=("f1", "f2", "f3", "f4"),
-                initial_value=f"f{view.inputs.map_force}",
+                initial_value=f"f{session.map_force}",
+                hint="which contact force the map shows (yours only)",
             )
-            # JPEG: several times faster to encode and decode than PNG for this picture, which
-            # is re-sent whenever the pose marker moves.
-            self.map_image = gui.add_image(
-                self._map_pixels(view), label="θ2 × θ6 (rad)", format="jpeg", jpeg_quality=85
+            self.pick = {
+                "theta6": gui.add_slider(
+                    "→ θ6 across the map (°)", min=0.0, max=1.0, step=0.1, initial_value=0.0
+                ),
+                "theta2": gui.add_slider(
+                    "↑ θ2 up the map (°)", min=0.0, max=1.0, step=0.1, initial_value=0.0
+                ),
+            }
+            self.legend = gui.add_html(LEGEND_HTML)
+        with gui.add_folder("Grasp and actuator", expand_by_default=False):
+            self.grasp = gui.add_button_group("Grasp", options=GRASP_CHOICES)
+            self.grasp_note = gui.add_markdown(
+                "A grasp turns each finger's plane (θ2); θ1, θ6, θ7 keep how far each finger "
+                "is closed.  \n"
+                + "  \n".join(f"*{name}*: {preset.rule}" for name, preset in GRASP_PRESETS.items())
             )
-            gui.add_markdown(
-                "θ1 and θ7 at home; black line: f = 0; cross: the pose of the selected finger "
-                "(finger 1 when all are selected)."
+            self.reset = gui.add_button("Reset to home", hint="every finger home, f10 = 1 N")
+            with gui.add_form("Actuator force") as self.f10_form:
+                self.f10 = gui.add_text(
+                    "f10 (N)",
+                    fixed(view.inputs.f10, 3),
+                    hint="0 < f10 <= 1000 N; Enter or Apply",
+                )
+                self.f10_apply = gui.add_button("Apply f10")
+        with gui.add_folder("Fingertip target", expand_by_default=False):
+            self.target_hint = gui.add_markdown(
+                "Select finger 1, 2 or 3, then drag the gizmo at its fingertip, or type x, y, "
+                "z (palm frame, mm, each within ±400) and press Enter or Solve: θ2, θ6, θ7 are "
+                "solved within the stops, θ1 stays at home."
             )
+            with gui.add_form("Target (mm)") as self.target_form:
+                self.target_x = gui.add_text("Tip x (mm)", "")
+                self.target_y = gui.add_text("Tip y (mm)", "")
+                self.target_z = gui.add_text("Tip z (mm)", "")
+                self.target_apply = gui.add_button("Solve for this target")
+            self.target_result = gui.add_markdown("")
+        self.design = DesignPanel(session, gui)
+        with gui.add_folder("How it works", expand_by_default=False):
+            gui.add_markdown(TEACHING_MARKDOWN)
 
-        on_finger = guarded(server, "the finger choice", restore)(self._on_finger)
+        on_finger = guard("the finger choice")(self._on_finger)
         self.finger.on_update(lambda _e: on_finger())
         for joint, slider in self.sliders.items():
-            handler = guarded(server, f"the {joint} slider", restore)(self._joint_handler(joint))
+            handler = guard(f"the {joint} slider")(self._joint_handler(joint, slider))
             slider.on_update(lambda _e, handler=handler: handler())
-        on_f10 = guarded(server, "f10", restore)(self._on_f10)
-        self.f10.on_update(lambda _e: on_f10())
-        on_grasp = guarded(server, "the grasp preset", restore)(self._on_grasp)
+        for joint, slider in self.pick.items():
+            handler = guard(f"the map's {joint} slider")(self._joint_handler(joint, slider))
+            slider.on_update(lambda _e, handler=handler: handler())
+        on_f10 = guard("f10")(self._on_f10)
+        self.f10_form.on_submit(lambda _e: on_f10())
+        self.f10_apply.on_click(lambda _e: on_f10())
+        on_grasp = guard("the grasp preset")(self._on_grasp)
         self.grasp.on_click(lambda _e: on_grasp())
-        on_reset = guarded(server, "reset", restore)(self.state.reset_hand)
+        on_reset = guard("reset")(self.state.reset_hand)
         self.reset.on_click(lambda _e: on_reset())
-        on_toggle = guarded(server, "a display toggle")(self._on_toggle)
-        for box in (
-            self.show_transmission,
-            self.show_spherical,
-            self.show_arrows,
-            self.show_labels,
-        ):
-            box.on_update(lambda _e: on_toggle())
-        on_target = guarded(server, "the fingertip target", restore)(self._on_target)
-        for box in (self.target_x, self.target_y, self.target_z):
-            box.on_update(lambda _e: on_target())
-        on_design = guarded(server, "the design", restore)(self._on_design)
-        for name, box in self.design.items():
-            box.on_update(lambda _e, name=name: on_design(name))
-        on_map = guarded(server, "the map choice", restore)(self._on_map_force)
+        on_target = guard("the fingertip target")(self._on_target)
+        self.target_form.on_submit(lambda _e: on_target())
+        self.target_apply.on_click(lambda _e: on_target())
+        on_map = guard("the map choice")(self._on_map_force)
         self.map_force.on_update(lambda _e: on_map())
-        self.toggle_listeners: list = []
+        self.show(view)
 
     # -- helpers ---------------------------------------------------------------------------
     @property
     def _syncing(self) -> bool:
         return getattr(self._local, "syncing", False)
 
-    def _picture(self, view: HandView) -> StabilityPicture:
-        key = (id(view.design_data), view.inputs.map_force)
-        picture = self._pictures.get(key)
-        if picture is None:
-            self._pictures = {
-                k: v for k, v in self._pictures.items() if k[0] == id(view.design_data)
-            }
-            picture = render_stability_picture(
-                view.design_data.stability, view.inputs.map_force - 1, view.design_data.home
-            )
-            self._pictures[key] = picture
-        return picture
+    @property
+    def fingers(self) -> tuple[int, ...]:
+        return self.session.fingers
 
-    def _marker_key(self, view: HandView) -> tuple:
-        """What the map image shows: picture and marker pixel (no re-encode if unchanged)."""
-        picture = self._picture(view)
-        q = view.inputs.q_array[view.inputs.selected_indices[0]]
-        return (id(picture), picture.marker_pixel(q[1], q[2]))
+    def slider_range(self, view: HandView, joint: str) -> tuple[float, float]:
+        """(low, high) rad of a slider: the joint's stops; with several fingers, the range of
+        their mean that keeps every finger within the stops."""
+        low, high = view.design_data.slider_ranges[joint]
+        values = view.inputs.q_array[list(self.fingers), JOINTS.index(joint)]
+        mean = float(np.mean(values))
+        low_mean = low + (mean - float(values.min()))
+        high_mean = high - (float(values.max()) - mean)
+        if low_mean > high_mean:  # a spread wider than the stops: only the mean as it is
+            return mean, mean
+        return low_mean, high_mean
 
-    def _map_pixels(self, view: HandView) -> np.ndarray:
-        finger = view.inputs.selected_indices[0]
-        q = view.inputs.q_array[finger]
-        return self._picture(view).with_marker(q[1], q[2])
-
-    def display_toggles(self) -> dict[str, bool]:
-        return {
-            "show_transmission": bool(self.show_transmission.value),
-            "show_spherical": bool(self.show_spherical.value),
-            "show_arrows": bool(self.show_arrows.value),
-            "show_labels": bool(self.show_labels.value),
-        }
+    def slider_value(self, view: HandView, joint: str) -> float:
+        """rad: the selected finger's value, or the mean of several."""
+        values = view.inputs.q_array[list(self.fingers), JOINTS.index(joint)]
+        return float(np.mean(values))
 
     # -- callbacks: change the state only ------------------------------------------------
     def _on_finger(self) -> None:
         if self._syncing:
             return
         by_label = {label: key for key, label in FINGER_LABELS.items()}
-        self.state.set_hand(selected=by_label[self.finger.value])
+        self.session.select(by_label[self.finger.value])
 
-    def _joint_handler(self, joint: str):
+    def _joint_handler(self, joint: str, slider: viser.GuiSliderHandle):
         def handler() -> None:
             if self._syncing:
                 return
-            self.state.set_joint(joint, rad(self.sliders[joint].value))
+            value = float(slider.value)
+            if not (slider.min - 1e-9 <= value <= slider.max + 1e-9):
+                # A partial value typed in the slider's own box (e.g. "-1" on the way to
+                # "-120"): not a position of the slider; the box clamps it when left.
+                return
+            low, high = self.slider_range(self.state.hand, joint)
+            target = min(max(rad(value), low), high)
+            self.state.set_joint(joint, target, self.fingers)
 
         return handler
 
     def _on_f10(self) -> None:
-        if self._syncing:
-            return
-        self.state.set_hand(f10=self.f10.value)
+        try:
+            value = parse_in_range(self.f10.value, "f10", "N", F10_RANGE)
+        except InputRefused:
+            self._show_f10(self.state.hand, force=True)
+            raise
+        self.state.set_f10(value)
+        self._show_f10(self.state.hand, force=True)
 
     def _on_grasp(self) -> None:
         self.state.apply_grasp(self.grasp.value)
 
-    def _on_toggle(self) -> None:
-        for listener in self.toggle_listeners:
-            listener(self.display_toggles())
-
     def _on_target(self) -> None:
-        if self._syncing:
-            return
-        self.state.set_hand_target((self.target_x.value, self.target_y.value, self.target_z.value))
-
-    def _on_design(self, name: str) -> None:
-        if self._syncing:
-            return
-        unit = DESIGN_LABELS[name][1]
-        value = self.design[name].value
-        self.state.set_design(**{name: rad(value) if unit == "deg" else float(value)})
+        if self.session.selected == "all":
+            raise InputRefused(
+                "the fingertip target drives one finger: select finger 1, 2 or 3 first"
+            )
+        boxes = {"tip x": self.target_x, "tip y": self.target_y, "tip z": self.target_z}
+        target = []
+        try:
+            for name, box in boxes.items():
+                target.append(parse_in_range(box.value, name, "mm", TARGET_RANGE))
+        except InputRefused:
+            self._show_target(self.state.hand, force=True)
+            raise
+        self.session.solve_target(tuple(target))
 
     def _on_map_force(self) -> None:
         if self._syncing:
             return
-        self.state.set_hand(map_force=int(self.map_force.value[1:]))
+        self.session.set_map_force(int(self.map_force.value[1:]))
 
     def _restore(self) -> None:
         self.show(self.state.hand)
 
     # -- state -> widgets ----------------------------------------------------------------
-    def show(self, view: HandView, *, tip_mm: np.ndarray | None = None) -> None:
-        """Write ``view`` to the widgets; ``tip_mm`` is the selected finger's fingertip (palm
-        frame) shown in the target boxes when no target was typed."""
+    def show(self, view: HandView) -> None:
+        """Write ``view`` to this person's widgets."""
         self._local.syncing = True
         try:
-            inputs = view.inputs
-            self.finger.value = FINGER_LABELS[inputs.selected]
-            finger = inputs.selected_indices[0]
+            session = self.session
+            label = FINGER_LABELS[session.selected]
+            if self.finger.value != label:
+                self.finger.value = label
+            labels = JOINT_LABELS_ALL if session.selected == "all" else JOINT_LABELS
             for joint, slider in self.sliders.items():
-                low, high = view.design_data.slider_ranges[joint]
-                low_deg, high_deg = round(deg(low), 1), round(deg(high), 1)
-                if slider.min != low_deg or slider.max != high_deg:
-                    slider.min, slider.max = low_deg, high_deg
-                value = deg(inputs.q_array[finger, JOINTS.index(joint)])
-                value = float(np.clip(round(value, 1), low_deg, high_deg))
-                if abs(slider.value - value) > 0.05:
-                    slider.value = value
-            if self.f10.value != inputs.f10:
-                self.f10.value = inputs.f10
-            if inputs.target_mm is not None:
-                shown = inputs.target_mm
-            elif tip_mm is not None:
-                shown = tuple(float(v) for v in tip_mm)
-            else:
-                shown = None
-            if shown is not None:
-                boxes = (self.target_x, self.target_y, self.target_z)
-                for box, value in zip(boxes, shown, strict=True):
-                    value = float(value) if inputs.target_mm is not None else round(value, 3)
-                    if box.value != value:
-                        box.value = value
-            disabled = inputs.selected == "all"
-            for box in (self.target_x, self.target_y, self.target_z):
-                box.disabled = disabled
-            for name, box in self.design.items():
-                unit = DESIGN_LABELS[name][1]
-                value = getattr(inputs.design, name)
-                value = round(deg(value) if unit == "deg" else float(value), 4)
-                if abs(box.value - value) > 1e-9:
-                    box.value = value
-            self.map_force.value = f"f{inputs.map_force}"
-            self.forces.content = forces_markdown(view)
-            marker_key = self._marker_key(view)
-            if marker_key != self._last_marker:
-                self.map_image.image = self._map_pixels(view)
-                self._last_marker = marker_key
+                self._show_slider(view, joint, slider, labels[joint])
+            for joint, slider in self.pick.items():
+                self._show_slider(view, joint, slider, None)
+            content = readout_html(view, self.fingers, session.app.hand_scene.colours)
+            if self.forces.content != content:
+                self.forces.content = content
+            self._show_f10(view)
+            self._show_target(view)
+            self.target_form.visible = session.selected != "all"
+            map_label = f"f{session.map_force}"
+            if self.map_force.value != map_label:
+                self.map_force.value = map_label
         finally:
             self._local.syncing = False
+
+    def _show_slider(self, view, joint, slider, label) -> None:
+        low, high = self.slider_range(view, joint)
+        low_deg, high_deg = round(deg(low), 1), round(deg(high), 1)
+        if label is not None and slider.label != label:
+            slider.label = label
+        if self.pick.get(joint) is slider:
+            name = "→ θ6 across the map (°)" if joint == "theta6" else "↑ θ2 up the map (°)"
+            if slider.label != name:
+                slider.label = name
+        if (slider.min, slider.max) != (low_deg, high_deg):
+            slider.min, slider.max = low_deg, high_deg
+            slider.disabled = low_deg >= high_deg
+        value = float(np.clip(round(deg(self.slider_value(view, joint)), 1), low_deg, high_deg))
+        if abs(slider.value - value) > 0.05:
+            slider.value = value
+
+    def _show_f10(self, view: HandView, force: bool = False) -> None:
+        text = fixed(view.inputs.f10, 3).rstrip("0").rstrip(".")
+        if force or self.f10.value == getattr(self, "_f10_shown", None):
+            if self.f10.value != text:
+                self.f10.value = text
+            elif force:  # the person typed something the state refused: write it back
+                self.f10.value = text + " "
+                self.f10.value = text
+        self._f10_shown = text
+
+    def _show_target(self, view: HandView, force: bool = False) -> None:
+        """The target boxes show the person's typed target, else the finger's fingertip; a box
+        the person is editing is left alone unless ``force``."""
+        session = self.session
+        if session.selected == "all":
+            shown = ("", "", "")
+        else:
+            point = session.target_mm if session.target_mm is not None else session.tip_mm(view)
+            shown = tuple(fixed(v, 2) for v in point)
+        boxes = (self.target_x, self.target_y, self.target_z)
+        previous = self._target_shown or ("", "", "")
+        for box, text, before in zip(boxes, shown, previous, strict=True):
+            untouched = box.value == before
+            if force or untouched:
+                if box.value != text:
+                    box.value = text
+                elif force:
+                    box.value = text + " "
+                    box.value = text
+        self._target_shown = shown  # type: ignore[assignment]
+        result = session.target_result
+        content = target_markdown(result) if result is not None else ""
+        if self.target_result.content != content:
+            self.target_result.content = content
+
+    def show_map(
+        self,
+        picture: MapPicture | None,
+        view: HandView,
+        busy: MapRequest | None,
+        markers: list[tuple[float, float, str]],
+    ) -> None:
+        """The map: the picture (only when it changed) and the markers (theta2, theta6, label)
+        over it; ``busy``: a slice being computed for this person (the old picture stays,
+        veiled, until the new one is ready)."""
+        if picture is not None and picture is not self._shown_picture:
+            self.map_picture.content = picture.html
+            self._shown_picture = picture
+        shown = self._shown_picture
+        if shown is None:
+            text = "computing the map …"
+            marker = f'<div style="padding:0 0.6em;font-size:0.85em">{text}</div>'
+        else:
+            note = busy.slice_text() if busy is not None else None
+            marker = shown.marker_html(markers, busy=note)
+        if marker != self._shown_marker:
+            self.map_marker.content = marker
+            self._shown_marker = marker
+
+
+__all__ = [
+    "F10_RANGE",
+    "FINGER_LABELS",
+    "JOINT_LABELS",
+    "TARGET_RANGE",
+    "HandPanel",
+    "readout_html",
+    "target_markdown",
+    "verdict",
+]

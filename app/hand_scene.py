@@ -1,8 +1,9 @@
-"""Scene of the three-finger spatial hand: palm, three fingers, the fingertip target gizmo.
+"""Scene of the three-finger spatial hand, shared by everyone: palm and three fingers.
 
 Everything is under ``/hand``, whose frame is the palm frame H of :mod:`kinematics.hand`
 (origin at the centre of the palm's top face, z out of the palm). Finger i's nodes are under
-``/hand/finger_i`` placed at its base frame T_H_Bi (:func:`kinematics.hand.base_frames`).
+``/hand/finger_i`` placed at its base frame T_H_Bi (:func:`kinematics.hand.base_frames`). Each
+person's fingertip gizmo and display toggles are theirs (:mod:`app.session`).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from .hand_state import HandView
 from .spatial_finger_scene import SpatialFingerNodes
 from .units import mm_to_scene
 
-COLOUR_TARGET_REACHED: RGB = (40, 170, 80)
-COLOUR_TARGET_MISSED: RGB = (235, 120, 20)
+#: What the shared scene updates only while someone shows it (see :meth:`HandScene.show`).
+DEMANDED = ("overlay", "arrows", "labels")
 
 
 def _pose(frame_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -29,7 +30,7 @@ def _pose(frame_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class HandScene:
-    """Owns the hand's scene nodes; :meth:`show` pushes a view to them."""
+    """Owns the hand's shared scene nodes; :meth:`show` pushes a view to them."""
 
     def __init__(
         self,
@@ -56,32 +57,15 @@ class HandScene:
             SpatialFingerNodes(server, f"{root}/finger_{i + 1}", params.finger) for i in range(3)
         ]
         self.finger_labels = [
-            server.scene.add_label(f"{root}/finger_{i + 1}/name", f"finger {i + 1}",
-                                   font_screen_scale=0.8, anchor="top-center")
+            server.scene.add_label(f"{root}/finger_{i + 1}/names/name", f"finger {i + 1}",
+                                   font_screen_scale=0.8, anchor="top-center",
+                                   position=(0.0, 0.0, -0.004))
             for i in range(3)
         ]  # fmt: skip
         self._params = params
         self._place(params)
-        self.gizmo = server.scene.add_transform_controls(
-            f"{root}/target", scale=0.04, disable_rotations=True, visible=False
-        )
-        self.target_marker = server.scene.add_icosphere(
-            f"{root}/target/marker", radius=0.003, color=COLOUR_TARGET_REACHED
-        )
-        self.miss_line = server.scene.add_line_segments(
-            f"{root}/miss",
-            points=np.zeros((1, 2, 3), dtype=np.float32),
-            colors=np.array(COLOUR_TARGET_MISSED, dtype=np.uint8),
-            thickness=3.0,
-            thickness_units="screen",
-            visible=False,
-        )
-        self.toggles = {
-            "show_transmission": True,
-            "show_spherical": True,
-            "show_arrows": True,
-            "show_labels": False,
-        }
+        #: Whether anyone shows the overlay, arrows, labels (set by the app from the sessions).
+        self.demand = {name: name != "labels" for name in DEMANDED}
         self.colours: list[list[RGB]] = [[], [], []]
         self._shown: list[tuple | None] = [None, None, None]  # what each finger last showed
         self.show(view)
@@ -92,22 +76,26 @@ class HandScene:
             position, wxyz = _pose(frame)
             finger.frame.position = position
             finger.frame.wxyz = wxyz
-        for label in self.finger_labels:
-            label.position = (0.0, 0.0, -0.004)
 
-    def set_toggles(self, toggles: dict[str, bool], view: HandView) -> None:
-        self.toggles.update(toggles)
-        self._shown = [None, None, None]
-        self.show(view)
+    def set_demand(self, demand: dict[str, bool], view: HandView) -> None:
+        """Who shows what changed: refresh what someone now shows."""
+        changed = {k: v for k, v in demand.items() if self.demand.get(k) != v}
+        if not changed:
+            return
+        self.demand.update(changed)
+        if any(changed.values()):
+            self._shown = [None, None, None]
+            self.show(view)
 
-    def fingertips_mm(self, view: HandView) -> np.ndarray:
+    @staticmethod
+    def fingertips_mm(view: HandView) -> np.ndarray:
         """(3, 3) mm: the fingertips in the palm frame."""
         frames = base_frames(view.inputs.params)
         tips = view.geometry.fingertip
         return np.einsum("fij,fj->fi", frames[:, :3, :3], tips) + frames[:, :3, 3]
 
     def show(self, view: HandView) -> None:
-        """Push ``view``: link poses and colours, target gizmo and marker."""
+        """Push ``view``: link poses and colours."""
         params = view.inputs.params
         if params is not self._params:
             if params.finger != self._params.finger:
@@ -120,32 +108,19 @@ class HandScene:
             self._params = params
             self._shown = [None, None, None]
         for i, finger in enumerate(self.fingers):
-            # A finger whose pose, design and f10 did not change is left as it is.
-            key = (view.inputs.q[i], view.inputs.f10, id(params))
+            # A finger whose pose, status, design and f10 did not change is left as it is.
+            key = (view.inputs.q[i], view.inputs.f10, id(params), view.statuses[i],
+                   view.colliding[i])  # fmt: skip
             if self._shown[i] == key:
                 continue
             self.colours[i] = finger.show(
-                _index(view.geometry, i), _index(view.forces, i), **self.toggles
+                _index(view.geometry, i),
+                _index(view.forces, i),
+                status=view.statuses[i],
+                colliding=view.colliding[i],
+                **self.demand,
             )
             self._shown[i] = key
-        inputs = view.inputs
-        single = inputs.selected != "all"
-        self.gizmo.visible = single
-        self.miss_line.visible = False
-        if single:
-            finger = inputs.selected_indices[0]
-            tip = self.fingertips_mm(view)[finger]
-            target = np.asarray(inputs.target_mm) if inputs.target_mm is not None else tip
-            target_m = mm_to_scene(target)
-            if not np.allclose(self.gizmo.position, target_m, atol=1e-9):
-                self.gizmo.position = tuple(target_m)
-            reached = view.target is None or bool(view.target.ok)
-            self.target_marker.color = COLOUR_TARGET_REACHED if reached else COLOUR_TARGET_MISSED
-            if not reached:
-                self.miss_line.points = mm_to_scene(np.stack([tip, target]))[None].astype(
-                    np.float32
-                )
-                self.miss_line.visible = True
 
 
 class _Indexed:

@@ -1,8 +1,16 @@
-"""The hand's part of the review state: design, per-finger poses, selection, target, map.
+"""The hand's shared part of the review state: the hand (design, placement), poses, f10.
 
 Frozen snapshots, recomputed by the core on every change (no physics here): the GUI changes
 :class:`HandInputs` through :class:`app.state.ReviewState`, :func:`compute_hand_view` runs
-:mod:`kinematics` on them, the scene shows the :class:`HandView`.
+:mod:`kinematics` on them, the scene and every person's panel show the :class:`HandView`. What
+one person chooses to look at (the finger their sliders drive, the map's force, display toggles,
+a typed fingertip target) is theirs (:mod:`app.session`), not part of this state.
+
+Each finger's pose gets one status (:meth:`HandView.finger_status`), the first that applies of:
+cannot be assembled; a joint past its stop (``outside_joint_limits``, from
+:attr:`kinematics.hand.HandParams.joint_limits`); links that interfere (``interference``, from
+:mod:`kinematics.interference` when the core provides it); then the status of the contact forces
+(ok, singular, near singular).
 """
 
 from __future__ import annotations
@@ -18,21 +26,25 @@ from kinematics.spherical_finger import (
     ContactForces,
     FingerGeometry,
     SphericalFingerParams,
-    StabilityMap,
     assembly_range,
     contact_forces,
     finger_geometry,
     home_configuration,
-    stability_map,
 )
 
+try:  # the interference check lands with issue 10's core (kinematics/interference.py)
+    from kinematics.interference import hand_interference
+except ImportError:  # pragma: no cover - before the core branch is merged
+    hand_interference = None
+
+JOINTS = ("theta1", "theta2", "theta6", "theta7")
 FINGER_CHOICES = ("all", "1", "2", "3")
 GRASP_CHOICES = tuple(hand_model.GRASP_PRESETS)
-#: Grid of the GUI's stability map (the figures command uses a finer one).
-MAP_SAMPLES = 121
 #: Slider ends are kept this far (rad) inside an open assembly interval (the end is a change or
-#: dead point where the model is singular).
+#: dead point where the model is singular); used only where the hand gives no joint stop.
 RANGE_MARGIN = math.radians(0.5)
+#: A joint this far (rad) past its stop is rounding, not a violation.
+LIMIT_SLACK = 1e-9
 
 
 def _pose_tuple(q: np.ndarray) -> tuple[tuple[float, float, float, float], ...]:
@@ -41,30 +53,22 @@ def _pose_tuple(q: np.ndarray) -> tuple[tuple[float, float, float, float], ...]:
 
 @dataclass(frozen=True)
 class HandInputs:
-    """What the users chose for the hand (mm, rad, N).
+    """What the reviewers share for the hand (mm, rad, N).
 
     Attributes:
-        params: the hand (placement of the three fingers and the finger design).
+        params: the hand (placement of the three fingers, their design and joint stops).
         q: per finger (theta1, theta2, theta6, theta7), rad.
-        selected: "all" or "1".."3": which finger the sliders and the target drive.
         f10: actuator force, N.
-        preset: the last grasp preset applied ("custom" once a slider moved).
-        target_mm: fingertip target of the selected finger, in the palm frame, mm (None: none
-            set since the selection changed).
-        map_force: which f_i (1..4) the stability map shows.
+        preset: the last grasp preset applied ("custom" once a joint moved, "home" after a
+            reset).
     """
 
     params: hand_model.HandParams
     q: tuple[tuple[float, float, float, float], ...]
-    selected: str = "all"
     f10: float = 1.0
     preset: str = "neutral"
-    target_mm: tuple[float, float, float] | None = None
-    map_force: int = 1
 
     def __post_init__(self) -> None:
-        if self.selected not in FINGER_CHOICES:
-            raise ValueError(f"selected must be one of {FINGER_CHOICES}; got {self.selected!r}")
         q = np.asarray(self.q, dtype=float)
         if q.shape != (3, 4) or not np.all(np.isfinite(q)):
             raise ValueError(f"q must be 3 x 4 finite angles (rad); got {self.q!r}")
@@ -72,20 +76,10 @@ class HandInputs:
             raise ValueError(
                 f"f10 must be a finite force > 0 N (the actuator pulls); got {self.f10!r}"
             )
-        if self.map_force not in (1, 2, 3, 4):
-            raise ValueError(f"map_force must be 1, 2, 3 or 4; got {self.map_force!r}")
-        if self.target_mm is not None:
-            target = np.asarray(self.target_mm, dtype=float)
-            if target.shape != (3,) or not np.all(np.isfinite(target)):
-                raise ValueError(f"target_mm must be 3 finite numbers (mm); got {self.target_mm!r}")
 
     @property
     def design(self) -> SphericalFingerParams:
         return self.params.finger
-
-    @property
-    def selected_indices(self) -> tuple[int, ...]:
-        return (0, 1, 2) if self.selected == "all" else (int(self.selected) - 1,)
 
     @property
     def q_array(self) -> np.ndarray:
@@ -94,62 +88,142 @@ class HandInputs:
 
 @dataclass(frozen=True, eq=False)
 class DesignData:
-    """What depends on the design only (recomputed when it changes)."""
+    """What depends on the hand's design and placement only (recomputed when they change)."""
 
-    design: SphericalFingerParams
+    params: hand_model.HandParams
     home: np.ndarray  # (4,) rad
     ranges: AssemblyRange
-    slider_ranges: dict[str, tuple[float, float]]  # rad, closed, inside the assembly intervals
-    stability: StabilityMap
+    limits: np.ndarray  # (4, 2) rad: the joint stops the sliders, the IK and the presets keep
+    #: rad, closed: the slider range of each joint (its stops; where the hand gives none, i.e.
+    #: a zero-width stop, the assembly interval less a margin).
+    slider_ranges: dict[str, tuple[float, float]]
+    #: per joint: True if the slider range is the hand's joint stop (not an assembly interval)
+    stopped: dict[str, bool]
+
+    @property
+    def design(self) -> SphericalFingerParams:
+        return self.params.finger
 
 
-def compute_design_data(design: SphericalFingerParams) -> DesignData:
+def compute_design_data(params: hand_model.HandParams) -> DesignData:
+    design = params.finger
     home = home_configuration(design)
     ranges = assembly_range(design)
-    sliders = {}
-    for name in ("theta1", "theta2", "theta6", "theta7"):
-        low, high = getattr(ranges, name)
-        sliders[name] = (low + RANGE_MARGIN, high - RANGE_MARGIN)
-    low2, high2 = sliders["theta2"]
-    low6, high6 = sliders["theta6"]
-    theta2s = np.linspace(low2, high2, MAP_SAMPLES)
-    theta6s = np.linspace(low6, high6, MAP_SAMPLES)
+    limits = np.asarray(params.joint_limits, dtype=float)
+    sliders: dict[str, tuple[float, float]] = {}
+    stopped: dict[str, bool] = {}
+    for index, name in enumerate(JOINTS):
+        low, high = (float(v) for v in limits[index])
+        if high - low > 1e-12:
+            sliders[name] = (low, high)
+            stopped[name] = True
+        else:  # no stop given (the hand keeps this joint at home): the assembly interval
+            low, high = getattr(ranges, name)
+            sliders[name] = (low + RANGE_MARGIN, high - RANGE_MARGIN)
+            stopped[name] = False
     return DesignData(
-        design=design,
+        params=params,
         home=home,
         ranges=ranges,
+        limits=limits,
         slider_ranges=sliders,
-        stability=stability_map(theta2s, theta6s, design),
+        stopped=stopped,
     )
 
 
 @dataclass(frozen=True, eq=False)
 class HandView:
-    """A snapshot: the inputs and what the core computed from them."""
+    """A snapshot: the inputs and what the core computed from them (batch (3,) per finger)."""
 
     inputs: HandInputs
     design_data: DesignData
-    geometry: FingerGeometry  # batch (3,)
-    forces: ContactForces  # batch (3,)
-    target: hand_model.FingertipIKResult | None = None
+    geometry: FingerGeometry
+    forces: ContactForces
+    statuses: tuple[str, str, str]  # per finger, see the module docstring
+    reasons: tuple[str, str, str]
+    #: per finger: names of links that interfere (empty if none or not checked)
+    colliding: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]
+    interference: object | None = None  # the core's result, when available
     notes: tuple[str, ...] = field(default_factory=tuple)
 
+    def finger_status(self, finger: int) -> str:
+        return self.statuses[finger]
 
-def compute_hand_view(
-    inputs: HandInputs,
-    design_data: DesignData | None = None,
-    target: hand_model.FingertipIKResult | None = None,
-) -> HandView:
+    def forces_shown(self, finger: int) -> bool:
+        """The forces of ``finger`` are meaningful numbers (its pose is a valid grasp pose)."""
+        return self.statuses[finger] == "ok" and bool(self.forces.ok[finger])
+
+
+def limit_violations(q: np.ndarray, data: DesignData) -> list[str]:
+    """Per finger: "" or a sentence naming the joints past their stops (degrees)."""
+    reasons = []
+    for row in np.asarray(q, dtype=float).reshape(-1, 4):
+        bad = []
+        for index, name in enumerate(JOINTS):
+            if not data.stopped[name]:
+                continue
+            low, high = data.limits[index]
+            value = float(row[index])
+            if value < low - LIMIT_SLACK or value > high + LIMIT_SLACK:
+                bad.append(
+                    f"{name} = {math.degrees(value):.1f}° is outside its stops "
+                    f"[{math.degrees(low):.1f}°, {math.degrees(high):.1f}°]"
+                )
+        reasons.append("; ".join(bad))
+    return reasons
+
+
+def _interference(q: np.ndarray, params: hand_model.HandParams):
+    """(result, per-finger status, reason, colliding link names) from the core, or Nones."""
+    if hand_interference is None:
+        return None, None
+    result = hand_interference(q, params)
+    statuses = [str(s) for s in np.asarray(result.status).reshape(-1)]
+    reasons = [str(r) for r in np.asarray(result.reason).reshape(-1)]
+    colliding = []
+    links = getattr(result, "link_names", None)
+    flags = getattr(result, "colliding", None)
+    for finger in range(3):
+        names: tuple[str, ...] = ()
+        if flags is not None and links is not None:
+            row = np.asarray(flags)[finger]
+            names = tuple(str(n) for n, f in zip(links, row, strict=False) if bool(f))
+        colliding.append(names)
+    return result, list(zip(statuses, reasons, colliding, strict=True))
+
+
+def compute_hand_view(inputs: HandInputs, design_data: DesignData | None = None) -> HandView:
     """Run the core on ``inputs`` (never raises for a pose that cannot be assembled)."""
-    if design_data is None or design_data.design != inputs.design:
-        design_data = compute_design_data(inputs.design)
+    if design_data is None or design_data.params != inputs.params:
+        design_data = compute_design_data(inputs.params)
     q = inputs.q_array
+    geometry = finger_geometry(q, inputs.design)
+    forces = contact_forces(q, inputs.design, f10=inputs.f10)
+    limits = limit_violations(q, design_data)
+    result, interference = _interference(q, inputs.params)
+    statuses, reasons, colliding = [], [], []
+    for finger in range(3):
+        names: tuple[str, ...] = ()
+        if not bool(geometry.ok[finger]):
+            status, reason = str(geometry.status[finger]), str(geometry.reason[finger])
+        elif limits[finger]:
+            status, reason = "outside_joint_limits", limits[finger]
+        elif interference is not None and interference[finger][0] != "ok":
+            status, reason, names = interference[finger]
+        else:
+            status, reason = str(forces.status[finger]), str(forces.reason[finger])
+        statuses.append(status)
+        reasons.append(reason)
+        colliding.append(names)
     return HandView(
         inputs=inputs,
         design_data=design_data,
-        geometry=finger_geometry(q, inputs.design),
-        forces=contact_forces(q, inputs.design, f10=inputs.f10),
-        target=target,
+        geometry=geometry,
+        forces=forces,
+        statuses=tuple(statuses),  # type: ignore[arg-type]
+        reasons=tuple(reasons),  # type: ignore[arg-type]
+        colliding=tuple(colliding),  # type: ignore[arg-type]
+        interference=result,
     )
 
 
@@ -162,10 +236,12 @@ def default_hand_inputs() -> HandInputs:
 __all__ = [
     "FINGER_CHOICES",
     "GRASP_CHOICES",
+    "JOINTS",
     "DesignData",
     "HandInputs",
     "HandView",
     "compute_design_data",
     "compute_hand_view",
     "default_hand_inputs",
+    "limit_violations",
 ]

@@ -1,22 +1,25 @@
-"""Server wiring: one viser server, one review state, the panels and the scene updaters.
+"""Server wiring: one viser server, one review state, the shared scene, a session per person.
 
-:class:`FingervizApp` is what ``fingerviz`` runs and what the in-process tests drive. The GUI
-and scene are added to the *server* (not to one client), so every connected browser sees the
-same state, the review; each keeps its own camera.
+:class:`FingervizApp` is what ``fingerviz`` runs and what the in-process tests drive. The
+scene of the models is added to the *server* (everyone sees the same hand and coupled finger:
+the review); each browser that connects gets a :class:`app.session.Session` built on its own
+GUI and scene (their finger choice, toggles, map, typed inputs, messages and camera).
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 import time
 
+import numpy as np
 import viser
 
-from .coupled_panel import CoupledFingerPanel
 from .coupled_scene import CoupledFingerScene
 from .errors import guarded
-from .hand_panel import HandPanel
-from .hand_scene import HandScene
+from .hand_scene import DEMANDED, HandScene
+from .session import VIEWS, Session, fit_camera, hand_points_m
+from .stability_image import MapService
 from .state import ReviewState
 from .units import scene_to_mm
 
@@ -26,6 +29,10 @@ LOOPBACK_HOSTS = frozenset({"127.0.0.1", "localhost", "::1"})
 
 #: Where the coupled finger's base stands, beside the palm (m, scene frame).
 COUPLED_BASE_M = (0.0, 0.24, 0.0)
+#: The page's 3D view as first opened: 1280 x 800 less viser's panel (about 1.1 wide / high),
+#: with viser's default vertical field of view; the hand is framed for it.
+INITIAL_ASPECT = 1.1
+INITIAL_FOV = np.radians(50.0)
 
 
 class FingervizApp:
@@ -46,6 +53,9 @@ class FingervizApp:
         self.server.scene.add_light_ambient("/lights/ambient", intensity=1.2)
         self.server.scene.add_light_hemisphere("/lights/sky", intensity=1.0)
         self.state = ReviewState()
+        self.maps = MapService()
+        self.sessions: dict[int, Session] = {}
+        self._sessions_lock = threading.Lock()
 
         self.server.scene.add_grid(
             "/grid", width=0.6, height=0.6, cell_size=0.01, section_size=0.05, plane="xy",
@@ -55,65 +65,110 @@ class FingervizApp:
         self.coupled_scene = CoupledFingerScene(
             self.server, self.state.coupled, base_position_m=COUPLED_BASE_M
         )
-        self.tabs = tabs = self.server.gui.add_tab_group()
-        with tabs.add_tab("Hand", icon=None):
-            self.hand_panel = HandPanel(self.server, self.state)
-        with tabs.add_tab("Coupled finger", icon=None):
-            self.coupled_panel = CoupledFingerPanel(self.server, self.state)
         self._wire()
         self.state.subscribe(self._push)
         self._frame_camera()
+        # The map every page opens with, computed now so the first page shows it at once.
+        self.maps.request(self._initial_map_request(), "startup", lambda _picture: None)
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
         self.ready_seconds = time.perf_counter() - self.started_at
 
+    def _initial_map_request(self):
+        from .stability_image import MapRequest
+
+        view = self.state.hand
+        q = view.inputs.q_array[0]
+        data = view.design_data
+        return MapRequest(
+            design=view.inputs.design, theta1=float(q[0]), theta7=float(q[3]), force_index=0,
+            f10=float(view.inputs.f10), theta2_range=data.slider_ranges["theta2"],
+            theta6_range=data.slider_ranges["theta6"], home=tuple(float(v) for v in data.home),
+        )  # fmt: skip
+
     def _wire(self) -> None:
-        @guarded(self.server, "the coupled finger's target gizmo")
+        @guarded("the coupled finger's target gizmo")
         def on_coupled_drag(event: viser.TransformControlsEvent) -> None:
             self.state.set_coupled(target_mm=tuple(scene_to_mm(event.target.position)))
 
         self.coupled_scene.gizmo.on_update(on_coupled_drag)
 
-        @guarded(self.server, "the spatial finger's target gizmo")
-        def on_hand_drag(event: viser.TransformControlsEvent) -> None:
-            self.state.set_hand_target(scene_to_mm(event.target.position))
+    # -- sessions ----------------------------------------------------------------------------
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        try:
+            session = Session(self, client)
+        except Exception:
+            LOG.error("building the page of client %s failed", client.client_id, exc_info=True)
+            return
+        with self.state._lock:  # no change of the state between its first view and the next
+            with self._sessions_lock:
+                self.sessions[client.client_id] = session
+            session.show_hand(self.state.hand)
+            session.show_coupled(self.state.coupled)
+        LOG.info("client %s connected (%d connected)", client.client_id, len(self.sessions))
 
-        self.hand_scene.gizmo.on_update(on_hand_drag)
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._sessions_lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()
+        self.update_demand()
+        LOG.info("client %s left (%d connected)", client.client_id, len(self.sessions))
 
-        @guarded(self.server, "the workspace toggle")
-        def on_workspace(_event: object) -> None:
-            self.coupled_scene.set_workspace_visible(
-                bool(self.coupled_panel.show_workspace.value), self.state.coupled
-            )
+    def session_list(self) -> list[Session]:
+        with self._sessions_lock:
+            return list(self.sessions.values())
 
-        self.coupled_panel.show_workspace.on_update(on_workspace)
+    def wait_for_sessions(self, count: int, timeout: float = 20.0) -> list[Session]:
+        """Block until ``count`` pages are connected and built (tests, benchmark)."""
+        deadline = time.monotonic() + timeout
+        while len(self.sessions) < count:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{len(self.sessions)} of {count} sessions after {timeout} s")
+            time.sleep(0.02)
+        return self.session_list()
 
-        def on_toggles(toggles: dict[str, bool]) -> None:
+    def update_demand(self) -> None:
+        """The shared scene updates overlays only while someone shows them."""
+        sessions = self.session_list()
+        demand = {}
+        for name, toggle in zip(DEMANDED, ("show_spherical", "show_arrows", "show_labels"),
+                                strict=True):  # fmt: skip
+            shown = [s.toggles[toggle] for s in sessions]
+            demand[name] = any(shown) if shown else name != "labels"
+        with self.state._lock:
             with self.server.atomic():
-                self.hand_scene.set_toggles(toggles, self.state.hand)
+                self.hand_scene.set_demand(demand, self.state.hand)
 
-        self.hand_panel.toggle_listeners.append(on_toggles)
-        # The initial readout of the target boxes: the selected finger's fingertip.
-        self.hand_panel.show(self.state.hand, tip_mm=self._selected_tip_mm())
-
-    def _selected_tip_mm(self):
-        view = self.state.hand
-        return self.hand_scene.fingertips_mm(view)[view.inputs.selected_indices[0]]
-
+    # -- state -> scene and pages --------------------------------------------------------------
     def _push(self, state: ReviewState, part: str) -> None:
-        """The one function that pushes the state to the scene and the GUI readouts."""
+        """The one function that pushes the state to the scene and every person's page."""
         with self.server.atomic():
             if part == "coupled":
                 self.coupled_scene.show(state.coupled)
-                self.coupled_panel.show(state.coupled)
             else:
                 self.hand_scene.show(state.hand)
-                self.hand_panel.show(state.hand, tip_mm=self._selected_tip_mm())
+        for session in self.session_list():
+            try:
+                if part == "coupled":
+                    session.show_coupled(state.coupled)
+                else:
+                    session.show_hand(state.hand)
+            except Exception:
+                LOG.error("updating the page of %s failed", session.who(), exc_info=True)
 
     def _frame_camera(self) -> None:
-        """Frame both models: the hand at the origin, the coupled finger beside it."""
+        """The camera every page opens with: the hand, filling the view."""
+        direction, up = VIEWS["hand"]
+        position, look_at = fit_camera(
+            hand_points_m(self.state.hand), np.array(direction), np.array(up),
+            INITIAL_FOV, INITIAL_ASPECT,
+        )  # fmt: skip
         camera = self.server.initial_camera
-        camera.position = (0.30, -0.16, 0.26)
-        camera.look_at = (0.0, 0.10, 0.05)
-        camera.up = (0.0, 0.0, 1.0)
+        camera.fov = float(INITIAL_FOV)
+        camera.position = tuple(position)
+        camera.look_at = tuple(look_at)
+        camera.up = up
 
     @property
     def url(self) -> str:
@@ -121,6 +176,7 @@ class FingervizApp:
         return f"http://{host}:{self.port}"
 
     def stop(self) -> None:
+        self.maps.stop()
         self.server.stop()
 
     def __enter__(self) -> FingervizApp:

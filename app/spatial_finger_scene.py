@@ -4,7 +4,13 @@ Everything of a finger lives under its root node, whose frame is the finger's ba
 (:mod:`kinematics.spherical_finger`: origin at the sphere centre C, finger along +z at home).
 The hand scene places that root on the palm. Link nodes are created once per design, and a
 pose change only moves them (``position`` / ``wxyz`` from the link frames) and recolours the
-four phalanx links and patches by the sign of their contact force.
+four phalanx links and patches by the sign of their contact force, or by the pose's status
+(:mod:`app.colours`) when it is not a valid grasp.
+
+What a display toggle hides hangs under one group frame per finger (:data:`TOGGLE_GROUPS`:
+``transmission``, ``overlay``, ``arrows``, ``labels``, ``names``), so that a person's toggle is
+one client-scoped frame of the same name that shadows the shared group for that person only
+(:mod:`app.session`).
 """
 
 from __future__ import annotations
@@ -24,9 +30,11 @@ from kinematics.spherical_finger import (
 )
 
 from .colours import (
+    COLOUR_INTERFERENCE,
     COLOUR_PALM,
     COLOUR_STRUCTURE,
     COLOUR_TRANSMISSION,
+    COLOUR_UNDEFINED,
     RGB,
     force_colours,
 )
@@ -40,6 +48,15 @@ AXIS_EXTENT = 1.25
 _ARC_SAMPLES = 16
 _SPHERICAL_JOINTS = ("O2", "O3", "O4", "O5")
 _ARCS = (("O2", "O3"), ("O3", "O4"), ("O4", "O5"), ("O5", "O2"))
+
+#: The display toggles: the group frame each hides, and whether the shared scene shows it.
+TOGGLE_GROUPS: dict[str, tuple[str, bool]] = {
+    "show_transmission": ("transmission", True),
+    "show_spherical": ("overlay", True),
+    "show_arrows": ("arrows", True),
+    "show_labels": ("labels", False),
+    "show_names": ("names", True),
+}
 
 
 def _index(name: str) -> int:
@@ -86,15 +103,21 @@ class SpatialFingerNodes:
     def __init__(self, server: viser.ViserServer, root: str, params: SphericalFingerParams):
         self.server = server
         self.root = root
-        self.frame = server.scene.add_frame(root, show_axes=False)
+        scene = server.scene
+        self.frame = scene.add_frame(root, show_axes=False)
+        self.groups = {
+            group: scene.add_frame(f"{root}/{group}", show_axes=False, visible=shown)
+            for group, shown in TOGGLE_GROUPS.values()
+        }
         self.links: dict[str, viser.MeshHandle] = {}
         self._colours: dict[str, RGB] = {}
-        self._transmission_visible = True
         self._patch_colours: list[RGB] = []
+        self._poses: dict[str, tuple] = {}
         home = finger_geometry(home_configuration(params), params)
         for link, mesh in link_meshes(home).items():
-            self.links[link] = server.scene.add_mesh_simple(
-                f"{root}/links/{link}",
+            parent = "transmission" if link in TRANSMISSION_LINKS else "links"
+            self.links[link] = scene.add_mesh_simple(
+                f"{root}/{parent}/{link}",
                 vertices=mm_to_scene(mesh.vertices).astype(np.float32),
                 faces=np.asarray(mesh.faces, dtype=np.uint32),
                 color=_link_colour(link),
@@ -102,20 +125,26 @@ class SpatialFingerNodes:
                 receive_shadow=False,
             )
             self._colours[link] = _link_colour(link)
+        # Each contact patch hangs under its phalanx at S_i's place in that link's frame (fixed:
+        # S_i lies on its link), so a pose change moves it with the link, at no cost.
         patch = patch_mesh()
-        self.patches = [
-            server.scene.add_mesh_simple(
-                f"{root}/patch_{k + 1}",
-                vertices=mm_to_scene(patch.vertices).astype(np.float32),
-                faces=np.asarray(patch.faces, dtype=np.uint32),
-                color=COLOUR_STRUCTURE,
-                cast_shadow=False,
-                receive_shadow=False,
+        self.patches = []
+        for link, k in FORCE_LINKS.items():
+            frame = home.link_frames[LINK_NAMES.index(link)]
+            local = np.linalg.solve(frame, np.append(home.contact_points[k], 1.0))[:3]
+            self.patches.append(
+                scene.add_mesh_simple(
+                    f"{root}/links/{link}/patch",
+                    vertices=mm_to_scene(patch.vertices).astype(np.float32),
+                    faces=np.asarray(patch.faces, dtype=np.uint32),
+                    color=COLOUR_STRUCTURE,
+                    cast_shadow=False,
+                    receive_shadow=False,
+                    position=tuple(mm_to_scene(local)),
+                )
             )
-            for k in range(4)
-        ]
-        self.arrows = server.scene.add_arrows(
-            f"{root}/forces",
+        self.arrows = scene.add_arrows(
+            f"{root}/arrows/forces",
             points=np.zeros((4, 2, 3), dtype=np.float32),
             colors=np.tile(np.array(COLOUR_STRUCTURE, dtype=np.uint8), (4, 1)),
             shaft_radius=0.0012,
@@ -123,13 +152,16 @@ class SpatialFingerNodes:
             head_length=0.006,
         )
         self.labels = [
-            server.scene.add_label(
-                f"{root}/label_{k + 1}", f"f{k + 1}", font_screen_scale=0.7, anchor="bottom-left"
+            scene.add_label(
+                f"{root}/labels/label_{k + 1}",
+                f"f{k + 1}",
+                font_screen_scale=0.7,
+                anchor="bottom-left",
             )
             for k in range(4)
         ]
-        self.spherical = server.scene.add_line_segments(
-            f"{root}/spherical",
+        self.spherical = scene.add_line_segments(
+            f"{root}/overlay/spherical",
             points=mm_to_scene(spherical_overlay_segments(home.points)).astype(np.float32),
             colors=np.array((120, 60, 170), dtype=np.uint8),
             thickness=2.0,
@@ -137,12 +169,17 @@ class SpatialFingerNodes:
         )
 
     def rebuild(self, params: SphericalFingerParams) -> None:
-        """A new design: regenerate every link's vertices (same nodes, updated in place)."""
+        """A new design: regenerate every link's vertices and place the patches again (same
+        nodes, updated in place)."""
         home = finger_geometry(home_configuration(params), params)
         for link, mesh in link_meshes(home).items():
             handle = self.links[link]
             handle.vertices = mm_to_scene(mesh.vertices).astype(np.float32)
             handle.faces = np.asarray(mesh.faces, dtype=np.uint32)
+        for (link, k), patch in zip(FORCE_LINKS.items(), self.patches, strict=True):
+            frame = home.link_frames[LINK_NAMES.index(link)]
+            local = np.linalg.solve(frame, np.append(home.contact_points[k], 1.0))[:3]
+            patch.position = tuple(mm_to_scene(local))
 
     def _set_colour(self, link: str, colour: RGB) -> None:
         if self._colours.get(link) != colour:
@@ -157,19 +194,30 @@ class SpatialFingerNodes:
         geometry: FingerGeometry,
         forces: ContactForces,
         *,
-        show_transmission: bool,
-        show_spherical: bool,
-        show_arrows: bool,
-        show_labels: bool,
+        status: str = "ok",
+        colliding: tuple[str, ...] = (),
+        overlay: bool = True,
+        arrows: bool = True,
+        labels: bool = False,
     ) -> list[RGB]:
         """Pose the links of one finger (batch shape ()) and colour them; return f1..f4's colours.
+
+        ``status`` is the pose's status (:attr:`app.hand_state.HandView.statuses`); unless "ok"
+        the phalanges take its colour instead of the forces' (interference: the links named in
+        ``colliding`` are magenta, the other phalanges grey). ``overlay``, ``arrows``,
+        ``labels``: whether anyone shows them (their nodes are updated only then).
 
         Where the pose cannot be assembled the geometry's numbers are finite but meaningless:
         the links are left where they are and only the colours (grey) change.
         """
         ok_geometry = bool(geometry.ok)
-        ok_forces = bool(forces.ok)
-        colours = force_colours(forces.f, ok_forces, forces.f10)
+        ok_forces = bool(forces.ok) and status == "ok"
+        colours = force_colours(forces.f, bool(forces.ok), forces.f10, status)
+        if status == "interference" and colliding:
+            colours = [
+                COLOUR_INTERFERENCE if link in colliding else COLOUR_UNDEFINED
+                for link in FORCE_LINKS
+            ]
         if ok_geometry:
             frames = geometry.link_frames
             wxyz = vtf.SO3.from_matrix(frames[:, :3, :3]).wxyz
@@ -178,47 +226,44 @@ class SpatialFingerNodes:
                 handle = self.links.get(link)
                 if handle is None:
                     continue
+                pose = (tuple(positions[index]), tuple(wxyz[index]))
+                if self._poses.get(link) == pose:
+                    continue  # unchanged (e.g. the palm link, or links before theta7)
                 handle.position = positions[index]
                 handle.wxyz = wxyz[index]
-            contacts = mm_to_scene(geometry.contact_points)
-            for k, patch in enumerate(self.patches):
-                patch.position = contacts[k]
-            if show_spherical:
+                self._poses[link] = pose
+            if overlay:
                 self.spherical.points = mm_to_scene(
                     spherical_overlay_segments(geometry.points)
                 ).astype(np.float32)
-        if ok_geometry and show_arrows:
+        if ok_geometry and arrows:
             f = np.asarray(forces.f, dtype=float)
             largest = float(np.max(np.abs(f))) if ok_forces else 0.0
             scale = ARROW_MAX_MM / largest if largest > 0.0 else 0.0
             starts = geometry.contact_points
             ends = starts + (scale * f)[:, None] * geometry.contact_directions
             self.arrows.points = mm_to_scene(np.stack([starts, ends], axis=1)).astype(np.float32)
-        if ok_geometry and show_labels:
+        if ok_geometry and labels:
             contacts = mm_to_scene(geometry.contact_points)
             for k, label in enumerate(self.labels):
                 label.position = contacts[k]
         for link, k in FORCE_LINKS.items():
             self._set_colour(link, colours[k])
+        for link in self.links:
+            if link in FORCE_LINKS:
+                continue
+            hit = status == "interference" and link in colliding
+            self._set_colour(link, COLOUR_INTERFERENCE if hit else _link_colour(link))
         if colours != self._patch_colours:
             for k, patch in enumerate(self.patches):
                 patch.color = colours[k]
             self.arrows.colors = np.array(colours, dtype=np.uint8)
             self._patch_colours = colours
-        if show_labels:
+        if labels:
             for k, label in enumerate(self.labels):
                 value = float(forces.f[k])
-                label.text = f"f{k + 1} = {value:+.4f} N" if ok_forces else f"f{k + 1}: undefined"
-        transmission = show_transmission
-        if transmission != self._transmission_visible:
-            for link in TRANSMISSION_LINKS:
-                if link in self.links:
-                    self.links[link].visible = transmission
-            self._transmission_visible = transmission
-        self.spherical.visible = show_spherical
-        self.arrows.visible = show_arrows and ok_forces and ok_geometry
-        for label in self.labels:
-            label.visible = show_labels
+                label.text = f"f{k + 1} = {value:+.4f} N" if ok_forces else f"f{k + 1}: —"
+        self.arrows.visible = ok_forces and ok_geometry
         return colours
 
     def colour_of(self, link: str) -> RGB:

@@ -1,9 +1,12 @@
-"""The review state: one object holding what every connected browser sees.
+"""The review state: what every person connected shares (the pose and the design).
 
-GUI callbacks only call the ``set_*`` methods here; each validates its input (the core raises
-on a caller's mistake and the callback shows the message), recomputes what depends on it with
-:mod:`kinematics`, stores a new frozen snapshot and tells the listeners (the scene and GUI
-updaters). Listeners run under the state's lock, so every client sees the snapshots in order.
+GUI callbacks only call the methods here; each validates its input (the core raises on a
+caller's mistake and the callback shows the message to the person who made it), recomputes what
+depends on it with :mod:`kinematics`, stores a new frozen snapshot and tells the listeners (the
+shared scene and every person's panel). Listeners run under the state's lock, so every client
+sees the snapshots in order; slow work a listener starts (the stability map) runs on its own
+thread and never holds this lock. What each person only looks at (their finger, toggles, the
+map's force, a typed target) lives in their :class:`app.session.Session`.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -22,61 +25,25 @@ from kinematics.coupled_finger import (
     solve_ik,
     solve_ik_paper,
 )
-from kinematics.hand import FingertipIKResult, grasp_configuration, solve_fingertip_ik
+from kinematics.hand import (
+    FingertipIKResult,
+    HandParams,
+    grasp_configuration,
+    solve_fingertip_ik,
+)
 from kinematics.spherical_finger import SphericalFingerParams
 
 from .hand_state import (
     GRASP_CHOICES,
+    JOINTS,
     HandInputs,
     HandView,
     _pose_tuple,
+    compute_design_data,
     compute_hand_view,
     default_hand_inputs,
 )
-
-#: Table 1 fields a design review edits (lengths mm, angles rad).
-EDITABLE_DESIGN_FIELDS = (
-    "alpha",
-    "eta",
-    "l1",
-    "l2",
-    "l3",
-    "a0",
-    "a1",
-    "a2",
-    "b1",
-    "b2",
-    "c0",
-    "c1",
-    "c2",
-)
-
-
-def redesign(design: SphericalFingerParams, **changes: float) -> SphericalFingerParams:
-    """``design`` with Table 1 fields changed, contacts kept at mid-link (validated)."""
-    unknown = sorted(set(changes) - set(EDITABLE_DESIGN_FIELDS))
-    if unknown:
-        raise ValueError(f"editable design fields are {EDITABLE_DESIGN_FIELDS}; got {unknown}")
-    values = {name: float(getattr(design, name)) for name in EDITABLE_DESIGN_FIELDS}
-    for name, value in changes.items():
-        value = float(value)
-        if not math.isfinite(value):
-            raise ValueError(f"{name} must be a finite number; got {value!r}")
-        values[name] = value
-    keep = {
-        name: getattr(design, name)
-        for name in (
-            "q3",
-            "q4",
-            "delta7",
-            "lever_angle",
-            "rocker_angle",
-            "rssr_assembly",
-            "five_bar_assembly",
-        )
-    }
-    return SphericalFingerParams.table_1(**values, **keep)
-
+from .inputs import CONTACT_LINKS, InputRefused
 
 #: The coupled finger's parameter sets offered in the GUI (label -> params).
 COUPLED_PARAMETER_SETS: dict[str, CoupledFingerParams] = {
@@ -200,114 +167,186 @@ class ReviewState:
             return self.coupled
 
     # -- the hand ------------------------------------------------------------------------
-    def _set_hand_inputs(
-        self, inputs: HandInputs, target: FingertipIKResult | None = None
-    ) -> HandView:
-        self.hand = compute_hand_view(inputs, self.hand.design_data, target)
+    def _set_hand_inputs(self, inputs: HandInputs) -> HandView:
+        self.hand = compute_hand_view(inputs, self.hand.design_data)
         self._notify("hand")
         return self.hand
 
-    def set_hand(self, **changes: object) -> HandView:
-        """Change ``selected``, ``f10`` or ``map_force`` (validated; ValueError if invalid)."""
-        allowed = {"selected", "f10", "map_force"}
-        unknown = sorted(set(changes) - allowed)
-        if unknown:
-            raise ValueError(f"set_hand changes only {sorted(allowed)}; got {unknown}")
+    def set_joint(
+        self, joint: str, value_rad: float, fingers: tuple[int, ...] = (0, 1, 2)
+    ) -> HandView:
+        """Move one joint (theta1, theta2, theta6 or theta7, rad) of one or several fingers.
+
+        One finger: the joint is set to ``value_rad``, which must lie within its stops
+        (:attr:`app.hand_state.DesignData.slider_ranges`). Several fingers: ``value_rad`` is
+        the new *mean* of their values and every finger moves by the same step, so their
+        differences (a grasp preset's spread) are kept; the step is cut where the first finger
+        reaches a stop.
+
+        Raises:
+            InputRefused: an unknown joint, a non-finite value, or (one finger) a value outside
+                the joint's stops; the state is unchanged.
+        """
+        if joint not in JOINTS:
+            raise InputRefused(f"joint must be one of {JOINTS}; got {joint!r}")
+        value = float(value_rad)
+        if not math.isfinite(value):
+            raise InputRefused(f"{joint} must be a finite angle; got {value_rad!r}")
+        chosen = sorted({int(f) for f in fingers})
+        if not chosen or any(f not in (0, 1, 2) for f in chosen):
+            raise InputRefused(f"fingers must be some of 0, 1, 2; got {fingers!r}")
         with self._lock:
             current = self.hand.inputs
-            if "f10" in changes:
-                changes["f10"] = float(changes["f10"])  # type: ignore[arg-type]
-            if "selected" in changes and changes["selected"] != current.selected:
-                changes["target_mm"] = None
-            inputs = replace(current, **changes)  # type: ignore[arg-type]
+            low, high = self.hand.design_data.slider_ranges[joint]
+            q = current.q_array.copy()
+            column = JOINTS.index(joint)
+            if len(chosen) == 1:
+                if not low - 1e-9 <= value <= high + 1e-9:
+                    raise InputRefused(
+                        f"{joint} = {math.degrees(value):.1f}° refused: it must lie within its "
+                        f"stops [{math.degrees(low):.1f}°, {math.degrees(high):.1f}°]"
+                    )
+                q[chosen[0], column] = min(max(value, low), high)
+            else:
+                values = q[chosen, column]
+                step = value - float(np.mean(values))
+                step = min(max(step, low - float(values.min())), high - float(values.max()))
+                q[chosen, column] = values + step
+            if np.array_equal(q, current.q_array):
+                return self.hand
+            inputs = replace(current, q=_pose_tuple(q), preset="custom")
+            return self._set_hand_inputs(inputs)
+
+    def set_pose(self, q: object, preset: str = "custom") -> HandView:
+        """Every finger's pose at once, ``(3, 4)`` rad, as given (a scripted or pasted pose).
+
+        Unlike the sliders this does not keep the joints within their stops: a pose past a stop
+        is shown flagged (status ``outside_joint_limits``), not refused.
+
+        Raises:
+            ValueError: not 3 x 4 finite angles.
+        """
+        with self._lock:
+            current = self.hand.inputs
+            inputs = replace(current, q=_pose_tuple(np.asarray(q, dtype=float)), preset=preset)
             if inputs == current:
                 return self.hand
             return self._set_hand_inputs(inputs)
 
-    def set_joint(self, joint: str, value_rad: float) -> HandView:
-        """Set one joint (theta1, theta2, theta6 or theta7, rad) of the selected finger(s)."""
-        names = ("theta1", "theta2", "theta6", "theta7")
-        if joint not in names:
-            raise ValueError(f"joint must be one of {names}; got {joint!r}")
-        value = float(value_rad)
-        if not math.isfinite(value):
-            raise ValueError(f"{joint} must be a finite angle (rad); got {value_rad!r}")
+    def set_f10(self, f10: float) -> HandView:
+        """The actuator force, N (finite, > 0; ValueError otherwise)."""
         with self._lock:
             current = self.hand.inputs
-            q = current.q_array.copy()
-            column = names.index(joint)
-            if np.all(q[list(current.selected_indices), column] == value):
+            inputs = replace(current, f10=float(f10))
+            if inputs == current:
                 return self.hand
-            q[list(current.selected_indices), column] = value
-            inputs = replace(current, q=_pose_tuple(q), preset="custom", target_mm=None)
             return self._set_hand_inputs(inputs)
 
     def apply_grasp(self, name: str) -> HandView:
-        """Put the three fingers in a grasp posture (neutral / cylindrical / spherical)."""
+        """A grasp preset (neutral / cylindrical / spherical) turns each finger's plane: its
+        theta2 is set per finger (:func:`kinematics.hand.grasp_configuration`); theta1, theta6
+        and theta7, how far each finger is closed, are kept."""
         if name not in GRASP_CHOICES:
-            raise ValueError(f"grasp must be one of {GRASP_CHOICES}; got {name!r}")
+            raise InputRefused(f"grasp must be one of {GRASP_CHOICES}; got {name!r}")
         with self._lock:
             current = self.hand.inputs
-            q = grasp_configuration(name, current.params)
-            inputs = replace(current, q=_pose_tuple(q), preset=name, target_mm=None)
+            q = current.q_array.copy()
+            q[:, 1] = grasp_configuration(name, current.params)[:, 1]
+            inputs = replace(current, q=_pose_tuple(q), preset=name)
             return self._set_hand_inputs(inputs)
 
     def reset_hand(self) -> HandView:
-        """Every finger at its home pose (Eqs 1-4), f10 = 1 N, all fingers selected."""
+        """Every finger at its home pose (Eqs 1-4), f10 = 1 N."""
         with self._lock:
             current = self.hand.inputs
             home = self.hand.design_data.home
-            inputs = replace(
-                current,
-                q=_pose_tuple(np.tile(home, (3, 1))),
-                preset="home",
-                target_mm=None,
-                selected="all",
-                f10=1.0,
-            )
+            inputs = replace(current, q=_pose_tuple(np.tile(home, (3, 1))), preset="home", f10=1.0)
             return self._set_hand_inputs(inputs)
 
-    def set_design(self, **changes: float) -> HandView:
-        """Change Table 1 parameters of the finger design (all three fingers share it).
+    def set_design(self, design: SphericalFingerParams) -> HandView:
+        """A new finger design for all three fingers (built with :func:`redesign`).
 
-        Lengths keep Table 1's contact placement (k1 = k2 = l1/2, k3 = l2/2, k4 = l3/2). The
-        fingers are put back in the current grasp posture of the new design.
+        The pose follows: each joint keeps its offset from home (a grasp preset's theta2 is
+        solved again for the new design), clipped into the new joint stops.
 
         Raises:
-            ValueError: an invalid design, naming the parameter and the rule; the state (and
-                the design on screen) is unchanged.
+            ValueError: the hand cannot take this design (e.g. its joint stops do not
+                assemble); the state is unchanged.
         """
+        if not isinstance(design, SphericalFingerParams):
+            raise TypeError(f"design must be a SphericalFingerParams; got {type(design).__name__}")
         with self._lock:
             current = self.hand.inputs
-            design = redesign(current.design, **changes)
             if design == current.design:
                 return self.hand
-            params = replace(current.params, finger=design)
-            preset = current.preset if current.preset in GRASP_CHOICES else "neutral"
-            q = grasp_configuration(preset, params)
-            inputs = replace(
-                current, params=params, q=_pose_tuple(q), preset=preset, target_mm=None
-            )
-            self.hand = compute_hand_view(inputs)  # new design: new design data
+            params = replace(current.params, finger=design)  # validated by HandParams
+            old = self.hand.design_data
+            data = compute_design_data(params)
+            q = current.q_array - old.home + data.home
+            if current.preset in GRASP_CHOICES:
+                q[:, 1] = grasp_configuration(current.preset, params)[:, 1]
+            for index, joint in enumerate(JOINTS):
+                low, high = data.slider_ranges[joint]
+                q[:, index] = np.clip(q[:, index], low, high)
+            inputs = replace(current, params=params, q=_pose_tuple(q))
+            self.hand = compute_hand_view(inputs, data)
             self._notify("hand")
             return self.hand
 
-    def set_hand_target(self, target_mm: object) -> HandView:
-        """Solve the selected finger's (theta2, theta6, theta7) for a fingertip target (palm
-        frame, mm), theta1 at home. An unreachable target moves the finger to the nearest pose
-        found and says so; a non-finite target raises ValueError."""
+    def solve_target(self, finger: int, target_mm: object) -> FingertipIKResult:
+        """Solve finger ``finger``'s (theta2, theta6, theta7) for a fingertip target (palm
+        frame, mm) within the joint stops, theta1 at home, and move it there (the nearest pose
+        found if the target cannot be reached: see the result's status).
+
+        Raises:
+            ValueError: a target that is not 3 finite numbers, or a finger not 0, 1, 2.
+        """
+        if finger not in (0, 1, 2):
+            raise InputRefused(f"finger must be 0, 1 or 2; got {finger!r}")
+        target = np.asarray(target_mm, dtype=float).reshape(-1)
         with self._lock:
             current = self.hand.inputs
-            if current.selected == "all":
-                raise ValueError(
-                    "the fingertip target drives one finger: select finger 1, 2 or 3 first"
-                )
-            target = tuple(float(v) for v in np.asarray(target_mm, dtype=float).reshape(-1))
-            finger = current.selected_indices[0]
             result = solve_fingertip_ik(
-                np.asarray(target), current.params, finger=finger, initial=current.q_array[finger]
+                target, current.params, finger=finger, initial=current.q_array[finger]
             )
             q = current.q_array.copy()
             q[finger] = result.q
-            inputs = replace(current, q=_pose_tuple(q), preset="custom", target_mm=target)
-            return self._set_hand_inputs(inputs, result)
+            if not np.array_equal(q, current.q_array):
+                self._set_hand_inputs(replace(current, q=_pose_tuple(q), preset="custom"))
+            return result
+
+
+def redesign(design: SphericalFingerParams, **changes: float | str) -> SphericalFingerParams:
+    """``design`` with some fields changed together (validated by the core).
+
+    Contacts follow their links: a contact distance k_i that is not among ``changes`` keeps its
+    relative place along its link (k_i / l) when that link's length changes, so Table 1's
+    mid-link contacts stay mid-link; a k_i given in ``changes`` is taken as given (mm from the
+    link's start), whatever the length.
+
+    Raises:
+        ValueError: an unknown field, or a design the core refuses (the message names the rule).
+    """
+    names = [f.name for f in fields(SphericalFingerParams)]
+    unknown = sorted(set(changes) - set(names))
+    if unknown:
+        raise ValueError(f"unknown SphericalFingerParams field(s): {unknown}")
+    values = {name: getattr(design, name) for name in names}
+    values.update(changes)
+    for contact, link in CONTACT_LINKS.items():
+        if contact in changes or link not in changes:
+            continue
+        old_length = float(getattr(design, link))
+        values[contact] = float(getattr(design, contact)) * float(values[link]) / old_length
+    return SphericalFingerParams(**values)  # type: ignore[arg-type]
+
+
+__all__ = [
+    "COUPLED_PARAMETER_SETS",
+    "COUPLED_PARAMETER_SET_LABELS",
+    "CoupledFingerInputs",
+    "CoupledFingerView",
+    "HandParams",
+    "ReviewState",
+    "redesign",
+]

@@ -32,3 +32,25 @@ def deg(angle_rad: float) -> float:
 def rad(angle_deg: float) -> float:
     """GUI degrees -> core radians."""
     return math.radians(float(angle_deg))
+
+
+def fixed(value: float, decimals: int) -> str:
+    """``value`` with ``decimals`` decimals, never "-0.000" (a value that rounds to zero is
+    shown unsigned)."""
+    text = f"{float(value):.{decimals}f}"
+    if text.startswith("-") and float(text) == 0.0:
+        text = text[1:]
+    return text
+
+
+def fixed_deg(angle_rad: float, decimals: int = 1) -> str:
+    """A core angle (rad) as GUI degrees text, e.g. "46.0°" (never "-0.0°")."""
+    return f"{fixed(deg(angle_rad), decimals)}°"
+
+
+def signed(value: float, decimals: int) -> str:
+    """``value`` with an explicit sign ("+0.0145", "−0.0118"); zero is shown unsigned."""
+    text = fixed(value, decimals)
+    if float(text) == 0.0:
+        return text
+    return ("+" + text) if not text.startswith("-") else "−" + text[1:]
