@@ -2,15 +2,15 @@
 
 Everything is under ``/hand``, whose frame is the palm frame H of :mod:`kinematics.hand`
 (origin at the centre of the palm's top face, z out of the palm). Finger i's nodes are under
-``/hand/finger_i`` placed at its base frame T_H_Bi (:func:`kinematics.hand.base_frames`). Each
-person's fingertip gizmo and display toggles are theirs (:mod:`app.session`).
+``/hand/finger_i`` (a group at H itself), each link posed by its frame T_H_link from
+:func:`kinematics.hand.hand_pose`. Each person's fingertip gizmo and display toggles are theirs
+(:mod:`app.session`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import viser
-import viser.transforms as vtf
 
 from kinematics.hand import HandParams, base_frames
 
@@ -22,11 +22,6 @@ from .units import mm_to_scene
 
 #: What the shared scene updates only while someone shows it (see :meth:`HandScene.show`).
 DEMANDED = ("overlay", "arrows", "labels")
-
-
-def _pose(frame_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(position m, wxyz) of a (4, 4) mm frame."""
-    return mm_to_scene(frame_mm[:3, 3]), vtf.SO3.from_matrix(frame_mm[:3, :3]).wxyz
 
 
 class HandScene:
@@ -58,8 +53,7 @@ class HandScene:
         ]
         self.finger_labels = [
             server.scene.add_label(f"{root}/finger_{i + 1}/names/name", f"finger {i + 1}",
-                                   font_screen_scale=0.8, anchor="top-center",
-                                   position=(0.0, 0.0, -0.004))
+                                   font_screen_scale=0.8, anchor="top-center")
             for i in range(3)
         ]  # fmt: skip
         self._params = params
@@ -71,11 +65,9 @@ class HandScene:
         self.show(view)
 
     def _place(self, params: HandParams) -> None:
-        frames = base_frames(params)
-        for finger, frame in zip(self.fingers, frames, strict=True):
-            position, wxyz = _pose(frame)
-            finger.frame.position = position
-            finger.frame.wxyz = wxyz
+        """The finger names stand just below each finger centre G_i."""
+        for label, frame in zip(self.finger_labels, base_frames(params), strict=True):
+            label.position = tuple(mm_to_scene(frame[:3, 3] - np.array([0.0, 0.0, 4.0])))
 
     def set_demand(self, demand: dict[str, bool], view: HandView) -> None:
         """Who shows what changed: refresh what someone now shows."""
@@ -90,9 +82,7 @@ class HandScene:
     @staticmethod
     def fingertips_mm(view: HandView) -> np.ndarray:
         """(3, 3) mm: the fingertips in the palm frame."""
-        frames = base_frames(view.inputs.params)
-        tips = view.geometry.fingertip
-        return np.einsum("fij,fj->fi", frames[:, :3, :3], tips) + frames[:, :3, 3]
+        return view.fingertips
 
     def show(self, view: HandView) -> None:
         """Push ``view``: link poses and colours."""
@@ -114,7 +104,7 @@ class HandScene:
             if self._shown[i] == key:
                 continue
             self.colours[i] = finger.show(
-                _index(view.geometry, i),
+                _index(view.pose, i),
                 _index(view.forces, i),
                 status=view.statuses[i],
                 colliding=view.colliding[i],

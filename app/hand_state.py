@@ -9,8 +9,11 @@ a typed fingertip target) is theirs (:mod:`app.session`), not part of this state
 Each finger's pose gets one status (:meth:`HandView.finger_status`), the first that applies of:
 cannot be assembled; a joint past its stop (``outside_joint_limits``, from
 :attr:`kinematics.hand.HandParams.joint_limits`); links that interfere (``interference``, from
-:mod:`kinematics.interference` when the core provides it); then the status of the contact forces
-(ok, singular, near singular).
+:func:`kinematics.interference.pose_interference`, with the worst pair named); then the status of
+the contact forces (ok, singular, near singular).
+
+Everything is computed in the palm frame H (:func:`kinematics.hand.hand_pose`: one evaluation of
+the three fingers), which the interference check reuses.
 """
 
 from __future__ import annotations
@@ -21,21 +24,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kinematics import hand as hand_model
+from kinematics.hand import HandPose, hand_pose
+from kinematics.interference import InterferenceResult, pose_interference
 from kinematics.spherical_finger import (
+    LINK_NAMES,
     AssemblyRange,
     ContactForces,
-    FingerGeometry,
     SphericalFingerParams,
     assembly_range,
     contact_forces,
-    finger_geometry,
     home_configuration,
 )
-
-try:  # the interference check lands with issue 10's core (kinematics/interference.py)
-    from kinematics.interference import hand_interference
-except ImportError:  # pragma: no cover - before the core branch is merged
-    hand_interference = None
 
 JOINTS = ("theta1", "theta2", "theta6", "theta7")
 FINGER_CHOICES = ("all", "1", "2", "3")
@@ -137,14 +136,19 @@ class HandView:
 
     inputs: HandInputs
     design_data: DesignData
-    geometry: FingerGeometry
-    forces: ContactForces
+    pose: HandPose  # batch (): the three fingers in the palm frame H
+    forces: ContactForces  # batch (3,)
     statuses: tuple[str, str, str]  # per finger, see the module docstring
     reasons: tuple[str, str, str]
-    #: per finger: names of links that interfere (empty if none or not checked)
+    #: per finger: names of its links that interfere (empty if none)
     colliding: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]
-    interference: object | None = None  # the core's result, when available
+    interference: InterferenceResult
     notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def fingertips(self) -> np.ndarray:
+        """(3, 3) mm: the fingertips in the palm frame."""
+        return np.asarray(self.pose.fingertips)
 
     def finger_status(self, finger: int) -> str:
         return self.statuses[finger]
@@ -173,23 +177,21 @@ def limit_violations(q: np.ndarray, data: DesignData) -> list[str]:
     return reasons
 
 
-def _interference(q: np.ndarray, params: hand_model.HandParams):
-    """(result, per-finger status, reason, colliding link names) from the core, or Nones."""
-    if hand_interference is None:
-        return None, None
-    result = hand_interference(q, params)
-    statuses = [str(s) for s in np.asarray(result.status).reshape(-1)]
-    reasons = [str(r) for r in np.asarray(result.reason).reshape(-1)]
-    colliding = []
-    links = getattr(result, "link_names", None)
-    flags = getattr(result, "colliding", None)
+def _interference(result: InterferenceResult) -> list[tuple[str, str, tuple[str, ...]]]:
+    """Per finger: (status, reason: its worst interfering pair in words, its colliding links)."""
+    statuses = [str(s) for s in np.asarray(result.finger_status).reshape(-1)]
+    flags = np.asarray(result.colliding_links).reshape(3, len(LINK_NAMES))
+    pairs = result.pairs if statuses.count("interference") else ()
+    out = []
     for finger in range(3):
-        names: tuple[str, ...] = ()
-        if flags is not None and links is not None:
-            row = np.asarray(flags)[finger]
-            names = tuple(str(n) for n, f in zip(links, row, strict=False) if bool(f))
-        colliding.append(names)
-    return result, list(zip(statuses, reasons, colliding, strict=True))
+        status = statuses[finger]
+        reason = ""
+        if status == "interference":
+            mine = [p for p in pairs if finger in (p.finger_a, p.finger_b)]
+            reason = mine[0].description if mine else str(result.reason)
+        names = tuple(name for name, hit in zip(LINK_NAMES, flags[finger], strict=True) if hit)
+        out.append((status, reason, names))
+    return out
 
 
 def compute_hand_view(inputs: HandInputs, design_data: DesignData | None = None) -> HandView:
@@ -197,18 +199,19 @@ def compute_hand_view(inputs: HandInputs, design_data: DesignData | None = None)
     if design_data is None or design_data.params != inputs.params:
         design_data = compute_design_data(inputs.params)
     q = inputs.q_array
-    geometry = finger_geometry(q, inputs.design)
+    pose = hand_pose(q, inputs.params)
     forces = contact_forces(q, inputs.design, f10=inputs.f10)
+    result = pose_interference(pose, inputs.params)
+    interference = _interference(result)
     limits = limit_violations(q, design_data)
-    result, interference = _interference(q, inputs.params)
     statuses, reasons, colliding = [], [], []
     for finger in range(3):
         names: tuple[str, ...] = ()
-        if not bool(geometry.ok[finger]):
-            status, reason = str(geometry.status[finger]), str(geometry.reason[finger])
+        if not bool(pose.ok[finger]):
+            status, reason = str(pose.status[finger]), str(pose.reason[finger])
         elif limits[finger]:
             status, reason = "outside_joint_limits", limits[finger]
-        elif interference is not None and interference[finger][0] != "ok":
+        elif interference[finger][0] == "interference":
             status, reason, names = interference[finger]
         else:
             status, reason = str(forces.status[finger]), str(forces.reason[finger])
@@ -218,7 +221,7 @@ def compute_hand_view(inputs: HandInputs, design_data: DesignData | None = None)
     return HandView(
         inputs=inputs,
         design_data=design_data,
-        geometry=geometry,
+        pose=pose,
         forces=forces,
         statuses=tuple(statuses),  # type: ignore[arg-type]
         reasons=tuple(reasons),  # type: ignore[arg-type]

@@ -99,7 +99,7 @@ def fit_camera(
 def hand_points_m(view: HandView) -> np.ndarray:
     """(N, 3) m: the named points of the three fingers and the palm's rim, in the scene."""
     params = view.inputs.params
-    frames_points = _finger_points_mm(view)
+    frames_points = np.asarray(view.pose.points).reshape(-1, 3)
     angles = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
     rim = params.palm_radius * np.column_stack([np.cos(angles), np.sin(angles)])
     palm = np.vstack([
@@ -109,14 +109,6 @@ def hand_points_m(view: HandView) -> np.ndarray:
     points = np.vstack([frames_points, palm])
     padded = np.vstack([points + FRAME_PADDING_MM, points - FRAME_PADDING_MM])
     return mm_to_scene(padded)
-
-
-def _finger_points_mm(view: HandView) -> np.ndarray:
-    from kinematics.hand import base_frames
-
-    frames = base_frames(view.inputs.params)
-    points = np.einsum("fij,fnj->fni", frames[:, :3, :3], view.geometry.points)
-    return (points + frames[:, None, :3, 3]).reshape(-1, 3)
 
 
 class Session:

@@ -1,9 +1,9 @@
 """Scene nodes of one spatial (Hamon) finger: link meshes, contact patches, forces, overlays.
 
-Everything of a finger lives under its root node, whose frame is the finger's base frame B
-(:mod:`kinematics.spherical_finger`: origin at the sphere centre C, finger along +z at home).
-The hand scene places that root on the palm. Link nodes are created once per design, and a
-pose change only moves them (``position`` / ``wxyz`` from the link frames) and recolours the
+Everything of a finger lives under its root node, a group in the palm frame H
+(:mod:`kinematics.hand`). Link nodes are created once per design, with their meshes in their own
+link frames, and a pose change only moves them (``position`` / ``wxyz`` from the link frames
+T_H_link of :func:`kinematics.hand.hand_pose`) and recolours the
 four phalanx links and patches by the sign of their contact force, or by the pose's status
 (:mod:`app.colours`) when it is not a valid grasp.
 
@@ -19,11 +19,11 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
+from kinematics.hand import HandPose
 from kinematics.spherical_finger import (
     LINK_NAMES,
     POINT_NAMES,
     ContactForces,
-    FingerGeometry,
     SphericalFingerParams,
     finger_geometry,
     home_configuration,
@@ -191,7 +191,7 @@ class SpatialFingerNodes:
 
     def show(
         self,
-        geometry: FingerGeometry,
+        geometry: HandPose,
         forces: ContactForces,
         *,
         status: str = "ok",
@@ -200,7 +200,10 @@ class SpatialFingerNodes:
         arrows: bool = True,
         labels: bool = False,
     ) -> list[RGB]:
-        """Pose the links of one finger (batch shape ()) and colour them; return f1..f4's colours.
+        """Pose the links of one finger and colour them; return f1..f4's colours.
+
+        ``geometry`` is one finger's slice of a :class:`kinematics.hand.HandPose` (link frames,
+        points, contacts in the palm frame) and ``forces`` of its :class:`ContactForces`.
 
         ``status`` is the pose's status (:attr:`app.hand_state.HandView.statuses`); unless "ok"
         the phalanges take its colour instead of the forces' (interference: the links named in
@@ -210,7 +213,7 @@ class SpatialFingerNodes:
         Where the pose cannot be assembled the geometry's numbers are finite but meaningless:
         the links are left where they are and only the colours (grey) change.
         """
-        ok_geometry = bool(geometry.ok)
+        ok_geometry = str(geometry.status) == "ok"
         ok_forces = bool(forces.ok) and status == "ok"
         colours = force_colours(forces.f, bool(forces.ok), forces.f10, status)
         if status == "interference" and colliding:

@@ -295,7 +295,8 @@ class ReviewState:
 
     def solve_target(self, finger: int, target_mm: object) -> FingertipIKResult:
         """Solve finger ``finger``'s (theta2, theta6, theta7) for a fingertip target (palm
-        frame, mm) within the joint stops, theta1 at home, and move it there (the nearest pose
+        frame, mm) within the joint stops and free of interference with itself, the palm and
+        the other fingers where they stand, theta1 held, and move it there (the nearest pose
         found if the target cannot be reached: see the result's status).
 
         Raises:
@@ -307,7 +308,11 @@ class ReviewState:
         with self._lock:
             current = self.hand.inputs
             result = solve_fingertip_ik(
-                target, current.params, finger=finger, initial=current.q_array[finger]
+                target,
+                current.params,
+                finger=finger,
+                initial=current.q_array[finger],
+                posture=current.q_array,  # free of the other fingers where they stand
             )
             q = current.q_array.copy()
             q[finger] = result.q

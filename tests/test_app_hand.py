@@ -38,6 +38,7 @@ from app.hand_state import compute_hand_view
 from app.session import fit_camera, hand_points_m
 from app.units import mm_to_scene, scene_to_mm
 from kinematics.hand import HandParams, base_frames, grasp_configuration
+from kinematics.interference import hand_interference
 from kinematics.spherical_finger import (
     LINK_NAMES,
     LINK_POINTS,
@@ -82,20 +83,44 @@ def expected_colour(f: float, ok: bool, f10: float = 1.0) -> tuple[int, int, int
     return COLOUR_PUSHES if f > 0 else COLOUR_PULLS
 
 
-def assert_colours_follow_the_core(app) -> None:
-    """Each phalanx link and contact patch has the colour of the sign of its f_i."""
+def expected_link_colours(app, finger: int) -> dict[str, tuple[int, int, int]]:
+    """The colour each phalanx of ``finger`` must have, from the core computed here: past a
+    joint stop brown; interfering: its colliding links magenta, the others grey; else the sign
+    of its contact force."""
     inputs = app.state.hand.inputs
+    q = inputs.q_array
+    limits = inputs.params.joint_limits
+    forces = contact_forces(q[finger], inputs.design, f10=inputs.f10)
+    past = np.any((q[finger] < limits[:, 0] - 1e-9) | (q[finger] > limits[:, 1] + 1e-9))
+    result = hand_interference(q, inputs.params)
+    if bool(forces.ok) and past:
+        return dict.fromkeys(FORCE_LINKS, COLOUR_OUTSIDE_LIMITS)
+    if str(result.finger_status[finger]) == "interference":
+        hits = np.asarray(result.colliding_links)[finger]
+        return {
+            link: COLOUR_INTERFERENCE if hits[LINK_NAMES.index(link)] else COLOUR_UNDEFINED
+            for link in FORCE_LINKS
+        }
+    return {
+        link: expected_colour(float(forces.f[k]), bool(forces.ok), inputs.f10)
+        for link, k in FORCE_LINKS.items()
+    }
+
+
+def assert_colours_follow_the_core(app, skip: tuple[int, ...] = ()) -> None:
+    """Each phalanx link and contact patch has the colour the core's results call for."""
     for finger in range(3):
-        forces = contact_forces(np.asarray(inputs.q[finger]), inputs.design, f10=inputs.f10)
+        if finger in skip:
+            continue
         nodes = app.hand_scene.fingers[finger]
-        for link, k in FORCE_LINKS.items():
-            want = expected_colour(float(forces.f[k]), bool(forces.ok), inputs.f10)
-            assert nodes.colour_of(link) == want, (finger, link, forces.f)
+        for link, want in expected_link_colours(app, finger).items():
+            k = FORCE_LINKS[link]
+            assert nodes.colour_of(link) == want, (finger, link)
             assert tuple(nodes.patches[k].color) == want, (finger, k)
 
 
 def link_world_mm(app, finger: int, link: str) -> np.ndarray:
-    """(4, 4) mm: where the scene put a link, in the finger's base frame."""
+    """(4, 4) mm: where the scene put a link, in the palm frame."""
     handle = app.hand_scene.fingers[finger].links[link]
     frame = np.eye(4)
     frame[:3, :3] = vtf.SO3(np.asarray(handle.wxyz)).as_matrix()
@@ -114,15 +139,16 @@ def test_default_hand_colours_and_links_follow_the_core(page) -> None:
     assert_colours_follow_the_core(app)
     # At home f3 < 0 for Table 1 (see kinematics/README.md): the intermediate phalanx is red.
     assert app.hand_scene.fingers[0].colour_of("intermediate") == COLOUR_PULLS
-    geometry = finger_geometry(np.asarray(inputs.q[0]), DESIGN)
-    for index, link in enumerate(LINK_NAMES):
-        if link in app.hand_scene.fingers[0].links:
-            np.testing.assert_allclose(
-                link_world_mm(app, 0, link), geometry.link_frames[index], atol=1e-9
-            )
-    for finger, frame in enumerate(base_frames(HAND)):
-        node = app.hand_scene.fingers[finger].frame
-        np.testing.assert_allclose(scene_to_mm(node.position), frame[:3, 3], atol=1e-9)
+    # Every link node sits at its frame: the finger's base frame (kinematics.hand.base_frames)
+    # times the link's frame in it (finger_geometry), composed here.
+    for finger, base in enumerate(base_frames(HAND)):
+        geometry = finger_geometry(np.asarray(inputs.q[finger]), DESIGN)
+        for index, link in enumerate(LINK_NAMES):
+            if link in app.hand_scene.fingers[finger].links:
+                np.testing.assert_allclose(
+                    link_world_mm(app, finger, link), base @ geometry.link_frames[index],
+                    atol=1e-9,
+                )  # fmt: skip
 
 
 def test_link_meshes_and_patches_reach_the_points_they_carry(page) -> None:
@@ -133,7 +159,11 @@ def test_link_meshes_and_patches_reach_the_points_they_carry(page) -> None:
     for joint, value in zip(("theta2", "theta6", "theta7"), q[1:], strict=True):
         app.state.set_joint(joint, value, (0,))
     geometry = finger_geometry(q, DESIGN)
-    points = dict(zip(POINT_NAMES, geometry.points, strict=True))
+    base = base_frames(HAND)[0]
+    points = {
+        name: base[:3, :3] @ p + base[:3, 3]
+        for name, p in zip(POINT_NAMES, geometry.points, strict=True)
+    }
     nodes = app.hand_scene.fingers[0]
     for link in ("crank_1", "crank_2", "intermediate", "distal", "lever", "rssr_rod"):
         handle = nodes.links[link]
@@ -148,9 +178,8 @@ def test_link_meshes_and_patches_reach_the_points_they_carry(page) -> None:
     for link, k in FORCE_LINKS.items():
         frame = link_world_mm(app, 0, link)
         local = scene_to_mm(np.asarray(nodes.patches[k].position))
-        np.testing.assert_allclose(
-            frame[:3, :3] @ local + frame[:3, 3], geometry.contact_points[k], atol=1e-6
-        )
+        contact = base[:3, :3] @ geometry.contact_points[k] + base[:3, 3]
+        np.testing.assert_allclose(frame[:3, :3] @ local + frame[:3, 3], contact, atol=1e-6)
 
 
 def _sign_flip_theta2(finger_q: np.ndarray, force: int) -> tuple[float, float]:
@@ -412,21 +441,10 @@ def test_poses_past_a_stop_are_flagged_not_graded(page) -> None:
     assert status_words("outside_joint_limits") in content
     assert "theta6 =" in content and "stops" in content
     assert "N holds" not in content and "N ejects" not in content  # no force numbers
-    assert_colours_follow_the_core_except(app, 1)
+    assert_colours_follow_the_core(app)
     # The slider cannot make such a pose: it stays inside the stops.
     slider = page.hand_panel.sliders["theta6"]
     assert slider.min == pytest.approx(round(math.degrees(low6), 1))
-
-
-def assert_colours_follow_the_core_except(app, skip: int) -> None:
-    inputs = app.state.hand.inputs
-    for finger in range(3):
-        if finger == skip:
-            continue
-        forces = contact_forces(np.asarray(inputs.q[finger]), inputs.design, f10=inputs.f10)
-        for link, k in FORCE_LINKS.items():
-            want = expected_colour(float(forces.f[k]), bool(forces.ok), inputs.f10)
-            assert app.hand_scene.fingers[finger].colour_of(link) == want
 
 
 def test_status_colours_and_words_are_keyed_on_the_status_string() -> None:
@@ -753,3 +771,42 @@ def test_view_buttons_move_this_persons_camera(page) -> None:
     click(page.views, "Coupled")
     low, high = page.app.coupled_scene.bounds_m(page.app.state.coupled)
     np.testing.assert_allclose(camera.look_at, 0.5 * (low + high), atol=1e-9)
+
+
+def test_interfering_poses_are_flagged_with_the_pair_named(page) -> None:
+    """theta6 = 200 deg for all three: fingers 2 and 3 pass through each other (the core says
+    so here); they are magenta where they collide, grey elsewhere, never green or red, and the
+    readout names the pair."""
+    app = page.app
+    page.hand_panel.sliders["theta6"].value = 200.0
+    q = app.state.hand.inputs.q_array
+    result = hand_interference(q, HAND)
+    assert list(result.finger_status) == [app.state.hand.statuses[i] for i in range(3)]
+    flagged = [i for i in range(3) if str(result.finger_status[i]) == "interference"]
+    assert flagged, "theta6 = 200 deg should make two fingers interfere"
+    assert_colours_follow_the_core(app)
+    for finger in flagged:
+        colours = {app.hand_scene.fingers[finger].colour_of(link) for link in FORCE_LINKS}
+        assert COLOUR_PUSHES not in colours and COLOUR_PULLS not in colours
+        assert COLOUR_INTERFERENCE in colours
+    content = page.hand_panel.forces.content
+    assert "interference" in content
+    pair = result.pairs[0]
+    assert pair.description in content  # e.g. "finger 2 distal phalanx intersects finger 3 ..."
+    # Back to a free pose: the colours are the forces' again.
+    page.hand_panel.sliders["theta6"].value = 150.0
+    assert all(status == "ok" for status in app.state.hand.statuses)
+    assert_colours_follow_the_core(app)
+
+
+def test_sliders_stay_within_the_hands_joint_stops(page) -> None:
+    limits = np.degrees(HAND.joint_limits)
+    for index, joint in enumerate(("theta1", "theta2", "theta6", "theta7")):
+        slider = page.hand_panel.sliders[joint]
+        assert slider.min == pytest.approx(round(limits[index, 0], 1))
+        assert slider.max == pytest.approx(round(limits[index, 1], 1))
+    # A value beyond a stop typed into a slider's box is not applied.
+    choose_finger(page, "finger 1")
+    before = page.app.state.hand
+    page.hand_panel.sliders["theta1"].value = -100.0
+    assert page.app.state.hand is before

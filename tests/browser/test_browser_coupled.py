@@ -6,6 +6,7 @@ import numpy as np
 
 from kinematics.coupled_finger import CoupledFingerParams, solve_ik
 from tests.browser.pixels import centroid, changed_mask, settled_screenshot, wait_until
+from tests.browser.test_browser_hand import labelled_box
 
 
 def _finger_pixels(app, page) -> np.ndarray:
@@ -27,17 +28,22 @@ def test_page_connects_shows_the_finger_and_follows_a_typed_target(running_app, 
         page.goto(app.url)
         wait_until(page, lambda: any("Connected" in line for line in console), what="the websocket")
         page.get_by_role("tab", name="Coupled finger").click()
-        page.get_by_label("Target x (mm)").wait_for(timeout=20_000)
+        labelled_box(page, "Target x (mm)").wait_for(timeout=20_000)
+        page.wait_for_timeout(1500)
+        page.get_by_role("button", name="Coupled").click()  # frame the coupled finger
         page.wait_for_timeout(1500)
 
         before = _finger_pixels(app, page)
         assert before.sum() > 400, f"the finger covers only {before.sum()} pixels"
 
-        # Type a new target in the page, as a user would (Table II, row 2).
+        # Type a new target in the page, as a user would (Table II, row 2), then Enter.
         for label, value in (("Target x (mm)", "-62"), ("Target z (mm)", "107")):
-            box = page.get_by_label(label)
-            box.fill(value)
-            box.press("Enter")
+            box = labelled_box(page, label)
+            box.click()
+            box.press("Control+a")
+            box.press_sequentially(value, delay=120)
+        page.wait_for_timeout(200)
+        box.press("Enter")
         wait_until(
             page,
             lambda: app.state.coupled.inputs.target_mm == (-62.0, 0.0, 107.0),
