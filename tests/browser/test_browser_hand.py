@@ -304,15 +304,21 @@ def test_the_maps_colour_at_the_pose_matches_the_scene(running_app, browser) -> 
 
 
 def test_one_pages_refused_input_is_shown_on_that_page_only(running_app, browser) -> None:
+    """alpha = 150 deg breaks alpha + eta < 180 deg: the page that typed it is told (in
+    degrees), the other page is not."""
     app = running_app
     first = open_page(app, browser)
     second = open_page(app, browser)
     try:
         open_folder(first, "Design")
-        type_keys(labelled_box(first, "l3 distal (mm)"), "1e9")
-        first.get_by_text(re.compile(r"l3 = 1e9 mm refused")).first.wait_for(timeout=10_000)
+        type_keys(labelled_box(first, "α crank arc (°)"), "150")
+        told = first.locator("[role=alert]").filter(has_text="alpha")
+        told.first.wait_for(timeout=10_000)
         second.wait_for_timeout(2000)
-        assert "refused" not in second.content()
+        assert second.locator("[role=alert]").filter(has_text="alpha").count() == 0
+        text = told.first.inner_text()
+        print(f"page 1 was told: {text!r}")
+        assert "150°" in text and "2.61" not in text
     finally:
         first.close()
         second.close()
