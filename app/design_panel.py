@@ -57,6 +57,7 @@ class DesignPanel:
         self.state = session.app.state
         self.boxes: dict[str, viser.GuiInputHandle] = {}
         self._shown: dict[str, str] = {}  # what each box last showed of the design in use
+        self._design_shown = None
         design = self.state.hand.inputs.design
         with gui.add_folder("Design", expand_by_default=False):
             gui.add_markdown(DESIGN_NOTE)
@@ -167,6 +168,9 @@ class DesignPanel:
     def show(self, view: HandView, *, force: bool = False) -> None:
         """Write the design in use to the boxes this person is not editing (all if ``force``)."""
         design = view.inputs.design
+        if design is self._design_shown and not force:
+            return
+        self._design_shown = design
         for name, box in self.boxes.items():
             field = DESIGN_FIELDS_BY_NAME[name]
             text = field.format(getattr(design, name))

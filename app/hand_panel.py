@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import html
 import threading
+from collections import OrderedDict
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -50,6 +51,8 @@ JOINT_LABELS_ALL = {
     "theta6": "θ6 mean of 3 (°)",
     "theta7": "θ7 mean of 3 (°)",
 }
+#: The two sliders over the map's axes.
+PICK_LABELS = {"theta6": "→ θ6 across the map (°)", "theta2": "↑ θ2 up the map (°)"}
 FINGER_LABELS = {"all": "all three", "1": "finger 1", "2": "finger 2", "3": "finger 3"}
 #: What the actuator force box accepts (N).
 F10_RANGE = BoxRange(0.0, 1000.0, low_open=True, why="the actuator pulls, at most 1000 N")
@@ -181,6 +184,45 @@ def target_markdown(result) -> str:
     return text
 
 
+class _PerView:
+    """What every panel showing the same view and fingers shows alike, computed once: the
+    sliders' (low, high, value) in degrees and the readout (many pages, one change)."""
+
+    def __init__(self, size: int = 8) -> None:
+        self._entries: OrderedDict[tuple[int, tuple[int, ...]], tuple] = OrderedDict()
+        self._size = size
+        self._lock = threading.Lock()
+
+    def get(self, view: HandView, fingers: tuple[int, ...], colours) -> tuple[dict, str]:
+        key = (id(view), fingers)
+        with self._lock:
+            entry = self._entries.get(key)
+            if entry is not None and entry[0] is view:
+                return entry[1], entry[2]
+        q = view.inputs.q_array[list(fingers)]
+        sliders = {}
+        for index, joint in enumerate(JOINTS):
+            low, high = view.design_data.slider_ranges[joint]
+            values = q[:, index]
+            mean = float(values.mean())
+            low_mean = low + (mean - float(values.min()))
+            high_mean = high - (float(values.max()) - mean)
+            if low_mean > high_mean:  # a spread wider than the stops: only the mean as it is
+                low_mean = high_mean = mean
+            low_deg, high_deg = round(deg(low_mean), 1), round(deg(high_mean), 1)
+            value = min(max(round(deg(mean), 1), low_deg), high_deg)
+            sliders[joint] = (low_deg, high_deg, value, low_mean, high_mean, mean)
+        readout = readout_html(view, fingers, colours)
+        with self._lock:
+            self._entries[key] = (view, sliders, readout)
+            while len(self._entries) > self._size:
+                self._entries.popitem(last=False)
+        return sliders, readout
+
+
+_PER_VIEW = _PerView()
+
+
 class HandPanel:
     """The hand's folders in one person's GUI."""
 
@@ -192,7 +234,9 @@ class HandPanel:
         self._shown_marker: str | None = None
         self._shown_picture: MapPicture | None = None
         self._target_shown: tuple[str, str, str] | None = None
-        self._limits_shown: dict[str, tuple[float, float]] = {}
+        self._slider_shown: dict[int, tuple] = {}
+        self._readout_shown: str | None = None
+        self._form_shown: bool | None = None
         view = self.state.hand
         tell = session.tell
         who = session.who
@@ -231,12 +275,8 @@ class HandPanel:
                 hint="which contact force the map shows (yours only)",
             )
             self.pick = {
-                "theta6": gui.add_slider(
-                    "→ θ6 across the map (°)", min=0.0, max=1.0, step=0.1, initial_value=0.0
-                ),
-                "theta2": gui.add_slider(
-                    "↑ θ2 up the map (°)", min=0.0, max=1.0, step=0.1, initial_value=0.0
-                ),
+                joint: gui.add_slider(label, min=0.0, max=1.0, step=0.1, initial_value=0.0)
+                for joint, label in PICK_LABELS.items()
             }
             self.legend = gui.add_html(LEGEND_HTML)
         with gui.add_folder("Grasp and actuator", expand_by_default=False):
@@ -301,22 +341,18 @@ class HandPanel:
     def fingers(self) -> tuple[int, ...]:
         return self.session.fingers
 
+    def _table(self, view: HandView) -> tuple[dict, str]:
+        return _PER_VIEW.get(view, self.fingers, self.session.app.hand_scene.colours)
+
     def slider_range(self, view: HandView, joint: str) -> tuple[float, float]:
         """(low, high) rad of a slider: the joint's stops; with several fingers, the range of
         their mean that keeps every finger within the stops."""
-        low, high = view.design_data.slider_ranges[joint]
-        values = view.inputs.q_array[list(self.fingers), JOINTS.index(joint)]
-        mean = float(np.mean(values))
-        low_mean = low + (mean - float(values.min()))
-        high_mean = high - (float(values.max()) - mean)
-        if low_mean > high_mean:  # a spread wider than the stops: only the mean as it is
-            return mean, mean
-        return low_mean, high_mean
+        entry = self._table(view)[0][joint]
+        return entry[3], entry[4]
 
     def slider_value(self, view: HandView, joint: str) -> float:
         """rad: the selected finger's value, or the mean of several."""
-        values = view.inputs.q_array[list(self.fingers), JOINTS.index(joint)]
-        return float(np.mean(values))
+        return self._table(view)[0][joint][5]
 
     # -- callbacks: change the state only ------------------------------------------------
     def _on_finger(self) -> None:
@@ -384,36 +420,37 @@ class HandPanel:
             label = FINGER_LABELS[session.selected]
             if self.finger.value != label:
                 self.finger.value = label
+            table, content = self._table(view)
             labels = JOINT_LABELS_ALL if session.selected == "all" else JOINT_LABELS
             for joint, slider in self.sliders.items():
-                self._show_slider(view, joint, slider, labels[joint])
+                self._show_slider(table[joint], slider, labels[joint])
             for joint, slider in self.pick.items():
-                self._show_slider(view, joint, slider, None)
-            content = readout_html(view, self.fingers, session.app.hand_scene.colours)
-            if self.forces.content != content:
+                self._show_slider(table[joint], slider, PICK_LABELS[joint])
+            if self._readout_shown != content:
                 self.forces.content = content
+                self._readout_shown = content
             self._show_f10(view)
             self._show_target(view)
-            self.target_form.visible = session.selected != "all"
+            single = session.selected != "all"
+            if self._form_shown != single:
+                self.target_form.visible = single
+                self._form_shown = single
             map_label = f"f{session.map_force}"
             if self.map_force.value != map_label:
                 self.map_force.value = map_label
         finally:
             self._local.syncing = False
 
-    def _show_slider(self, view, joint, slider, label) -> None:
-        low, high = self.slider_range(view, joint)
-        low_deg, high_deg = round(deg(low), 1), round(deg(high), 1)
-        if label is not None and slider.label != label:
-            slider.label = label
-        if self.pick.get(joint) is slider:
-            name = "→ θ6 across the map (°)" if joint == "theta6" else "↑ θ2 up the map (°)"
-            if slider.label != name:
-                slider.label = name
-        if (slider.min, slider.max) != (low_deg, high_deg):
-            slider.min, slider.max = low_deg, high_deg
-            slider.disabled = low_deg >= high_deg
-        value = float(np.clip(round(deg(self.slider_value(view, joint)), 1), low_deg, high_deg))
+    def _show_slider(self, entry: tuple, slider: viser.GuiSliderHandle, label: str) -> None:
+        low_deg, high_deg, value = entry[:3]
+        shown = self._slider_shown.get(id(slider))
+        if shown != (label, low_deg, high_deg):
+            if slider.label != label:
+                slider.label = label
+            if (slider.min, slider.max) != (low_deg, high_deg):
+                slider.min, slider.max = low_deg, high_deg
+                slider.disabled = low_deg >= high_deg
+            self._slider_shown[id(slider)] = (label, low_deg, high_deg)
         if abs(slider.value - value) > 0.05:
             slider.value = value
 
@@ -431,6 +468,9 @@ class HandPanel:
         """The target boxes show the person's typed target, else the finger's fingertip; a box
         the person is editing is left alone unless ``force``."""
         session = self.session
+        if session.selected == "all" and not force and self._target_shown == ("", "", ""):
+            if session.target_result is None and not self.target_result.content:
+                return
         if session.selected == "all":
             shown = ("", "", "")
         else:

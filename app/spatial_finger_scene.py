@@ -63,6 +63,12 @@ def _index(name: str) -> int:
     return POINT_NAMES.index(name)
 
 
+_C = _index("C")
+_JOINTS = [_index(name) for name in _SPHERICAL_JOINTS]
+_ARC_FROM = [_index(a) for a, _ in _ARCS]
+_ARC_TO = [_index(b) for _, b in _ARCS]
+
+
 def spherical_overlay_segments(points_mm: np.ndarray) -> np.ndarray:
     """Line segments (mm) of the spherical mechanism: joint axes through C and the four arcs.
 
@@ -72,21 +78,22 @@ def spherical_overlay_segments(points_mm: np.ndarray) -> np.ndarray:
     Returns:
         ``(4 + 4 * _ARC_SAMPLES, 2, 3)`` mm.
     """
-    c = points_mm[_index("C")]
-    segments = []
-    for name in _SPHERICAL_JOINTS:
-        segments.append([c, c + AXIS_EXTENT * (points_mm[_index(name)] - c)])
-    for a, b in _ARCS:
-        u, v = points_mm[_index(a)] - c, points_mm[_index(b)] - c
-        radius = float(np.linalg.norm(u))
-        angle = float(np.arccos(np.clip(u @ v / (radius * np.linalg.norm(v)), -1.0, 1.0)))
-        w = v - (u @ v) / (radius * radius) * u
-        w_norm = float(np.linalg.norm(w))
-        w = w / w_norm * radius if w_norm > 1e-12 else w
-        t = np.linspace(0.0, angle, _ARC_SAMPLES + 1)[:, None]
-        arc = c + np.cos(t) * u + np.sin(t) * w
-        segments.extend(np.stack([arc[:-1], arc[1:]], axis=1))
-    return np.asarray(segments, dtype=float)
+    c = points_mm[_C]
+    axes = points_mm[_JOINTS] - c  # (4, 3)
+    axis_segments = np.stack([np.broadcast_to(c, axes.shape), c + AXIS_EXTENT * axes], axis=1)
+    u = points_mm[_ARC_FROM] - c  # (4, 3): the four arcs at once
+    v = points_mm[_ARC_TO] - c
+    radius = np.linalg.norm(u, axis=1)
+    uv = np.einsum("ij,ij->i", u, v)
+    angle = np.arccos(np.clip(uv / (radius * np.linalg.norm(v, axis=1)), -1.0, 1.0))
+    w = v - (uv / radius**2)[:, None] * u
+    w_norm = np.linalg.norm(w, axis=1)
+    w = np.where((w_norm > 1e-12)[:, None], w / np.maximum(w_norm, 1e-300)[:, None], 0.0)
+    w = w * radius[:, None]
+    t = np.linspace(0.0, 1.0, _ARC_SAMPLES + 1)[None, :, None] * angle[:, None, None]
+    arcs = c + np.cos(t) * u[:, None, :] + np.sin(t) * w[:, None, :]  # (4, S + 1, 3)
+    arc_segments = np.stack([arcs[:, :-1], arcs[:, 1:]], axis=2).reshape(-1, 2, 3)
+    return np.concatenate([axis_segments, arc_segments], axis=0)
 
 
 def _link_colour(link: str) -> RGB:

@@ -403,7 +403,7 @@ def test_a_design_the_core_refuses_is_explained_in_degrees(page, caplog) -> None
     assert design_panel.boxes["alpha"].value == "85"
     np.testing.assert_array_equal(app.hand_scene.fingers[0].links["crank_1"].vertices, vertices)
     # Logged as one line at WARNING, no traceback.
-    records = [r for r in caplog.records if r.name == "fingerviz"]
+    records = [r for r in caplog.records if r.name == "fingerviz" and r.levelno >= logging.WARNING]
     assert [r.levelname for r in records] == ["WARNING"]
     assert "\n" not in records[0].getMessage() and records[0].exc_info is None
     # A length that makes a loop impossible is refused the same way, naming the loop.

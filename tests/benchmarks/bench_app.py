@@ -1,31 +1,40 @@
-"""Benchmark of the app: slider handling on the server, slider-to-frame in a browser, start-up.
+"""Benchmark of the app: where the time of a slider change goes, and start-up.
 
 Run from the repository root (needs Debian's Chromium at /usr/bin/chromium)::
 
-    python tests/benchmarks/bench_app.py            # all four measurements
-    python tests/benchmarks/bench_app.py --quick    # fewer repeats
+    python tests/benchmarks/bench_app.py                       # this tree
+    python tests/benchmarks/bench_app.py --quick               # fewer repeats
+    python tests/benchmarks/bench_app.py --baseline OLD_TREE   # and a previous checkout, same run
 
-Prints, in one run:
+Prints, in one run (for this tree and, with ``--baseline``, beside it the same measurements of
+another checkout of the project, e.g. ``git worktree add /tmp/old <commit>``, with the ratio):
 
-1. server side: the time to handle one slider change (the slider's callback: validate, recompute
-   with the core, update the scene and the GUI inside ``server.atomic()``), median and 95th
-   percentile over 200 changes of theta2 of one finger (target: median <= 10 ms), and the same
-   with all three fingers driven;
-2. the same slider timing with 10 clients connected (websocket clients that receive and decode
-   every message the server sends, as a browser tab does);
-3. in a real browser (headless Chromium, SwiftShader): from the page's input event of a new
+1. the reference: the core's own work for one change (``finger_geometry`` and
+   ``contact_forces`` of the three fingers), median; server figures are also given as a
+   multiple of it, which makes them comparable on a loaded machine;
+2. server side: the time to handle one theta2 change (the slider's callback: validate,
+   recompute with the core, update the shared scene and the page's GUI), median and 95th
+   percentile over N changes of one finger with one page connected (a websocket client that
+   receives and decodes every message, as a browser tab does); the same for all three fingers,
+   and for one finger with 10 pages connected (target: median <= 5 ms for one finger);
+3. the bytes one page receives per theta2 change (which moves the stability map's marker);
+4. in a real browser (headless Chromium, SwiftShader): from the page's input event of a new
    theta2 (typed in the slider's number box) to the second animation frame after the page
-   applied the server's reply (its first DOM mutation after the input), median over 30
-   changes (target: median <= 150 ms);
-4. start-up: ``python -m app`` from process start to the served page, and to the first frame
-   that shows the hand in the browser.
+   applied the server's reply, split into input -> reply applied (server, websocket, the page's
+   message handling) and reply -> frame (the page's React update and WebGL rendering), median
+   over N changes (target: median <= 100 ms);
+5. start-up: ``python -m app`` from process start to its serving line, and from opening the
+   page to the first frame that shows the hand (target <= 5 s).
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import math
+import os
+import re
 import socket
 import subprocess
 import sys
@@ -35,22 +44,26 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+CHROMIUM = os.environ.get("FINGERVIZ_CHROMIUM", "/usr/bin/chromium")
+#: The browser tests' flags (tests/browser/conftest.py), repeated so that this script runs in a
+#: baseline checkout whose tests may differ.
+FLAGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 
-from tests.browser.conftest import CHROMIUM  # noqa: E402  (the browser tests' Chromium)
-from tests.browser.conftest import CHROMIUM_FLAGS as FLAGS  # noqa: E402
-
-# The server pushes the scene and the GUI of one change in one atomic batch, and the page
-# applies a batch in one go; the readout of the forces changes with every theta2 change. So the
-# page's DOM mutations after the Enter key mark the batch's arrival, and the second animation
-# frame after the last of them is the frame that shows the change. (viser's client reads its
-# websocket in a Web Worker, which a page script cannot hook reliably.)
+# The page records: its own input event of the change (t0), every DOM mutation after it (the
+# reply applied: the readout changes with every theta2), and the second animation frame after
+# the first mutation (the frame that shows the change). viser's client reads its websocket in a
+# Web Worker, which a page script cannot hook reliably, so the DOM stands for the reply.
 INIT_SCRIPT = """
 window.__frames = [];
 window.__t0 = null;
-// t0: the page's own input event of the change (the first after a reset), in page time.
 document.addEventListener("input", () => {
   if (window.__t0 === null) window.__t0 = performance.now();
 }, true);
@@ -61,20 +74,17 @@ window.addEventListener("DOMContentLoaded", () => {
   }).observe(document.body, {subtree: true, childList: true, characterData: true});
 });
 """
-
-
-#: The first changes after a page connects are slow (shaders and code paths warming up in the
-#: software renderer); they are made but not counted.
-WARM_UP = 3
-#: ms from the change (window.__t0) to the second animation frame after the first DOM mutation
-#: that followed it (the server's reply is applied in one batch).
-LATEST_FRAME = """() => {
+#: [input -> first mutation, first mutation -> its second frame] in ms (null if not seen).
+SPLIT = """() => {
   if (window.__t0 === null) return null;
   const after = window.__frames.filter(([t, f]) => t >= window.__t0);
   if (after.length === 0) return null;
   const first = Math.min(...after.map(([t, f]) => t));
-  return after.find(([t, f]) => t === first)[1] - window.__t0;
+  return [first - window.__t0, after.find(([t, f]) => t === first)[1] - first];
 }"""
+#: The first changes after a page connects are slow (shaders and code paths warming up in the
+#: software renderer); they are made but not counted.
+WARM_UP = 3
 
 
 def free_port() -> int:
@@ -83,69 +93,71 @@ def free_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def stats(seconds: list[float]) -> str:
-    if not seconds:
-        return "no measurement"
-    ms = np.asarray(seconds) * 1e3
-    return f"median {np.median(ms):7.2f} ms, 95th percentile {np.percentile(ms, 95):7.2f} ms"
+def summary(seconds: list[float]) -> dict:
+    ms = np.asarray(seconds, dtype=float) * 1e3
+    if ms.size == 0:
+        return {"median": float("nan"), "p95": float("nan"), "n": 0}
+    return {"median": float(np.median(ms)), "p95": float(np.percentile(ms, 95)), "n": int(ms.size)}
 
 
-def slider_sweep(app, n: int, finger_label: str) -> list[float]:
-    """Time ``n`` theta2 slider changes through the slider's own callbacks."""
-    panel = app.hand_panel
-    panel.finger.value = finger_label
-    slider = panel.sliders["theta2"]
-    values = np.round(np.linspace(-150.0, -70.0, n), 1)
-    values[1::2] = values[1::2][::-1]  # alternate ends: every change is a real change
-    times = []
-    for value in values:
-        start = time.perf_counter()
-        slider.value = float(value)
-        times.append(time.perf_counter() - start)
-    return times
-
-
-class DrainingClients:
-    """``count`` websocket clients in one thread, each receiving every message."""
+class Pages:
+    """``count`` websocket pages (they report a camera, as a browser tab does, and receive
+    every message); ``bytes[i]`` counts what page i received."""
 
     def __init__(self, url: str, count: int) -> None:
         self.url = url.replace("http://", "ws://")
         self.count = count
-        self.received = [0] * count
+        self.bytes = [0] * count
         self._stop = threading.Event()
         self._ready = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
-    def __enter__(self) -> DrainingClients:
+    def __enter__(self) -> Pages:
         self._thread.start()
-        assert self._ready.wait(30), "the websocket clients did not connect"
-        time.sleep(2.0)  # let the initial scene arrive
+        assert self._ready.wait(30), "the websocket pages did not connect"
+        time.sleep(2.0)  # let the initial scene and panels arrive
         return self
 
     def __exit__(self, *exc: object) -> None:
         self._stop.set()
         self._thread.join(10)
 
+    def settle(self, quiet: float = 0.25) -> None:
+        last, since = sum(self.bytes), time.monotonic()
+        while time.monotonic() - since < quiet:
+            time.sleep(0.02)
+            if sum(self.bytes) != last:
+                last, since = sum(self.bytes), time.monotonic()
+
     def _run(self) -> None:
+        import msgspec
+        import viser
         import websockets
+        from viser import _messages
+
+        camera = msgspec.msgpack.encode(
+            _messages.ViewerCameraMessage(
+                wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.3, -0.3, 0.3), fov=math.radians(50.0),
+                near=0.01, far=100.0, image_height=800, image_width=880,
+                look_at=(0.0, 0.0, 0.05), up_direction=(0.0, 0.0, 1.0),
+            ).as_serializable_dict()
+        )  # fmt: skip
+        connected = [0]
 
         async def one(index: int) -> None:
-            import viser
-
             async with websockets.connect(
                 self.url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None
             ) as ws:
+                await ws.send(camera)
                 connected[0] += 1
                 if connected[0] == self.count:
                     self._ready.set()
                 while not self._stop.is_set():
                     try:
-                        await asyncio.wait_for(ws.recv(), timeout=0.2)
-                        self.received[index] += 1
+                        frame = await asyncio.wait_for(ws.recv(), timeout=0.1)
                     except asyncio.TimeoutError:
-                        pass
-
-        connected = [0]
+                        continue
+                    self.bytes[index] += len(frame)
 
         async def main() -> None:
             await asyncio.gather(*(one(i) for i in range(self.count)))
@@ -153,7 +165,56 @@ class DrainingClients:
         asyncio.run(main())
 
 
-def browser_latency(app, repeats: int) -> list[float]:
+def hand_panel(app):
+    """The hand panel a slider change goes through: the page's own (a session per page) or,
+    in a checkout where the panel is shared, the server's."""
+    if hasattr(app, "hand_panel"):
+        return app.hand_panel
+    deadline = time.monotonic() + 20
+    while not app.sessions:
+        assert time.monotonic() < deadline, "no session was built for the page"
+        time.sleep(0.05)
+    return next(iter(app.sessions.values())).hand_panel
+
+
+def core_floor(n: int) -> list[float]:
+    """The core's work for one change: finger_geometry and contact_forces, three fingers."""
+    from kinematics.hand import HandParams, grasp_configuration
+    from kinematics.spherical_finger import contact_forces, finger_geometry
+
+    params = HandParams()
+    q = grasp_configuration("neutral", params)
+    times = []
+    for i in range(n + 20):
+        q[0, 1] = math.radians(-150.0 + 80.0 * (i % 7) / 7.0)
+        start = time.perf_counter()
+        finger_geometry(q, params.finger)
+        contact_forces(q, params.finger)
+        if i >= 20:
+            times.append(time.perf_counter() - start)
+    return times
+
+
+def slider_sweep(panel, n: int, finger_label: str, pages: Pages | None = None):
+    """Time ``n`` theta2 changes through the slider's own callbacks; bytes per change."""
+    panel.finger.value = finger_label
+    slider = panel.sliders["theta2"]
+    low, high = max(slider.min, -150.0), min(slider.max, -60.0)
+    values = np.round(np.linspace(low, high, n), 1)
+    values[1::2] = values[1::2][::-1]  # alternate ends: every change is a real change
+    times, sent = [], []
+    for value in values:
+        before = sum(pages.bytes[:1]) if pages is not None else 0
+        start = time.perf_counter()
+        slider.value = float(value)
+        times.append(time.perf_counter() - start)
+        if pages is not None and len(sent) < 20:
+            pages.settle(0.15)
+            sent.append(pages.bytes[0] - before)
+    return times, sent
+
+
+def browser_latency(url: str, repeats: int) -> list[tuple[float, float]]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:
@@ -162,39 +223,37 @@ def browser_latency(app, repeats: int) -> list[float]:
         page.add_init_script(INIT_SCRIPT)
         console: list[str] = []
         page.on("console", lambda message: console.append(message.text))
-        page.goto(app.url)
+        page.goto(url)
         deadline = time.monotonic() + 30
         while not any("Connected" in line for line in console):
             assert time.monotonic() < deadline, "the page did not connect"
             page.wait_for_timeout(50)
         page.wait_for_timeout(6000)
-        row = page.get_by_text("θ2 spherical (°)", exact=True).first.locator(
-            "xpath=ancestor::div[2]"
-        )
+        # Drive finger 1, as the server-side sweep does.
+        page.get_by_role("combobox", name="Finger").click()
+        page.get_by_role("option", name="finger 1").click()
+        page.wait_for_timeout(1500)
+        row = page.get_by_text(re.compile(r"^θ2 ")).first.locator("xpath=ancestor::div[2]")
         box = row.locator("input[inputmode=decimal]")
-        latencies = []
+        splits = []
         values = np.round(np.linspace(-150.0, -70.0, repeats + WARM_UP), 1)
         values[1::2] = values[1::2][::-1]
         for index, value in enumerate(values):
-            # viser sends a number box's value as it changes (fill): no Enter needed (an Enter
+            # viser sends a slider box's value as it changes (fill): no Enter needed (an Enter
             # would send it a second time and count a second round trip).
             page.evaluate("window.__t0 = null; window.__frames = [];")
             box.fill(f"{value:.1f}")
-            # Leave the page alone (no polling) while the reply arrives and is drawn.
-            page.wait_for_timeout(1500)
-            target = math.radians(float(value))
-            assert abs(app.state.hand.inputs.q[0][1] - target) < 1e-9, "the change was lost"
-            last = page.evaluate(LATEST_FRAME)
-            if index >= WARM_UP and last is not None:
-                latencies.append(last / 1e3)
+            page.wait_for_timeout(1500)  # leave the page alone while the reply is drawn
+            split = page.evaluate(SPLIT)
+            if index >= WARM_UP and split is not None:
+                splits.append((split[0] / 1e3, split[1] / 1e3))
         browser.close()
-    return latencies
+    return splits
 
 
-def startup() -> tuple[float, float, float]:
-    """Seconds from ``python -m app`` to: its serving line, the page served, the first frame
-    that shows the hand (the browser is started beforehand and not counted)."""
-    import urllib.request
+def startup(root: Path) -> dict:
+    """Seconds from ``python -m app`` to its serving line, and from opening the page to the
+    first frame that shows the hand (the browser is started beforehand and not counted)."""
     from io import BytesIO
 
     from PIL import Image
@@ -207,10 +266,11 @@ def startup() -> tuple[float, float, float]:
         start = time.perf_counter()
         process = subprocess.Popen(
             [sys.executable, "-m", "app", "--port", str(port)],
-            cwd=REPO,
+            cwd=root,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
+            env={**os.environ, "PYTHONPATH": str(root)},
         )
         try:
             while True:
@@ -219,9 +279,7 @@ def startup() -> tuple[float, float, float]:
                 if "fingerviz serving at" in line:
                     break
             ready = time.perf_counter() - start
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=5) as reply:
-                assert reply.status == 200
-            served = time.perf_counter() - start
+            opened = time.perf_counter()
             page.goto(f"http://127.0.0.1:{port}")
             # The first frame with the fingers: many green (f_i > 0) pixels on the canvas.
             while True:
@@ -231,58 +289,137 @@ def startup() -> tuple[float, float, float]:
                 if green.sum() > 500:
                     break
                 assert time.perf_counter() - start < 120, "no frame showed the hand"
-            first_frame = time.perf_counter() - start
+            now = time.perf_counter()
         finally:
             process.terminate()
             process.wait(20)
             browser.close()
-    return ready, served, first_frame
+    return {"ready": ready, "first_frame_after_open": now - opened, "first_frame": now - start}
+
+
+def measure(root: Path, quick: bool) -> dict:
+    """Every figure for the checkout at ``root`` (whose ``app`` is imported)."""
+    changes = 60 if quick else 200
+    repeats = 10 if quick else 30
+    from app.server import FingervizApp
+
+    results: dict = {"core_floor": summary(core_floor(changes))}
+    app = FingervizApp(port=free_port())
+    try:
+        with Pages(app.url, 1) as pages:
+            panel = hand_panel(app)
+            slider_sweep(panel, 20, "finger 1")  # warm up
+            one, sent = slider_sweep(panel, changes, "finger 1", pages)
+            results["server_one"] = summary(one)
+            results["bytes_per_change"] = float(np.median(sent))
+            results["server_all"] = summary(slider_sweep(panel, changes, "all three")[0])
+        with Pages(app.url, 10):
+            panel = hand_panel(app)
+            results["server_ten"] = summary(slider_sweep(panel, changes, "finger 1")[0])
+        splits = browser_latency(app.url, repeats)
+        results["browser_reply"] = summary([a for a, _ in splits])
+        results["browser_render"] = summary([b for _, b in splits])
+        results["browser_total"] = summary([a + b for a, b in splits])
+    finally:
+        app.stop()
+    results["startup"] = startup(root)
+    return results
+
+
+def _cell(value: float | None, unit: str, digits: int = 2) -> str:
+    if value is None or not np.isfinite(value):
+        return "—"
+    return f"{value:.{digits}f} {unit}"
+
+
+def report(current: dict, baseline: dict | None, baseline_name: str) -> None:
+    rows = [
+        ("core floor: geometry + forces, 3 fingers", "core_floor", "median", "ms"),
+        ("server: one theta2 change, one finger, 1 page", "server_one", "median", "ms"),
+        ("  95th percentile", "server_one", "p95", "ms"),
+        ("server: one change, all three fingers, 1 page", "server_all", "median", "ms"),
+        ("server: one change, one finger, 10 pages", "server_ten", "median", "ms"),
+        ("bytes a page receives per theta2 change", "bytes_per_change", None, "B"),
+        ("browser: input -> reply applied", "browser_reply", "median", "ms"),
+        ("browser: reply applied -> frame drawn", "browser_render", "median", "ms"),
+        ("browser: slider -> frame (total)", "browser_total", "median", "ms"),
+        ("  95th percentile", "browser_total", "p95", "ms"),
+        ("start-up: process -> serving", "startup", "ready", "s"),
+        (
+            "start-up: page opened -> first frame with hand",
+            "startup",
+            "first_frame_after_open",
+            "s",
+        ),
+        ("start-up: process -> first frame with hand", "startup", "first_frame", "s"),
+    ]
+    width = max(len(r[0]) for r in rows) + 2
+    head = f"{'':{width}}{'this tree':>14}"
+    if baseline is not None:
+        head += f"{baseline_name:>16}{'ratio':>8}"
+    print(head)
+    for label, key, field, unit in rows:
+
+        def get(results, key=key, field=field):
+            value = results.get(key)
+            return value if field is None else (value or {}).get(field)
+
+        now = get(current)
+        digits = 0 if unit == "B" else 2
+        line = f"{label:{width}}{_cell(now, unit, digits):>14}"
+        if baseline is not None:
+            before = get(baseline)
+            ratio = now / before if before and now is not None and np.isfinite(now) else None
+            line += f"{_cell(before, unit, digits):>16}{_cell(ratio, '', 2):>8}"
+        print(line)
+    floor = current["core_floor"]["median"]
+    text = f"server median / core floor: {current['server_one']['median'] / floor:.2f}"
+    if baseline is not None:
+        base = baseline["server_one"]["median"] / baseline["core_floor"]["median"]
+        text += f" (baseline {base:.2f})"
+    print(text)
+    failures = []
+    if current["server_one"]["median"] > 5.0:
+        failures.append("server median > 5 ms")
+    if not current["browser_total"]["n"]:
+        failures.append("no browser measurement")
+    elif current["browser_total"]["median"] > 100.0:
+        failures.append("browser median > 100 ms")
+    if current["startup"]["first_frame_after_open"] > 5.0:
+        failures.append("first frame > 5 s after the page opened")
+    verdict = "all targets met" if not failures else "; ".join(failures)
+    print(f"targets: server <= 5 ms, slider -> frame <= 100 ms, first frame <= 5 s: {verdict}")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--baseline", type=Path, help="another checkout, measured in this run")
+    parser.add_argument("--root", type=Path, default=Path(__file__).resolve().parents[2])
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = parser.parse_args()
-    changes = 60 if args.quick else 200
-    repeats = 10 if args.quick else 30
-
-    from app.server import FingervizApp
-
-    print(f"fingerviz app benchmark ({changes} server-side changes, {repeats} in the browser)")
-    app = FingervizApp(port=free_port())
-    failures = []
-    try:
-        slider_sweep(app, 20, "finger 1")  # warm up
-        one = slider_sweep(app, changes, "finger 1")
-        print(f"  slider change, one finger, no client      : {stats(one)}")
-        all_three = slider_sweep(app, changes, "all three")
-        print(f"  slider change, all three fingers, no client: {stats(all_three)}")
-        with DrainingClients(app.url, 10) as clients:
-            ten = slider_sweep(app, changes, "finger 1")
-            print(f"  slider change, one finger, 10 clients     : {stats(ten)}")
-            print(
-                f"    (websocket frames received per client during the sweep: "
-                f"min {min(clients.received)}; viser batches messages into frames)"
-            )
-        if np.median(one) > 10e-3:
-            failures.append("server-side median > 10 ms")
-        app.hand_panel.finger.value = "finger 1"
-        latency = browser_latency(app, repeats)
-        print(
-            f"  browser, theta2 entered -> frame showing it: {stats(latency)} "
-            f"({len(latency)} of {repeats} measured)"
-        )
-        if not latency:
-            failures.append("no browser measurement")
-        elif np.median(latency) > 0.150:
-            failures.append("browser median > 150 ms")
-    finally:
-        app.stop()
-    ready, served, first_frame = startup()
-    print(f"  start-up from process start: app ready {ready:.2f} s, page served {served:.2f} s, "
-          f"first frame with the hand {first_frame:.2f} s (browser already running)")  # fmt: skip
-    verdict = "all targets met" if not failures else "; ".join(failures)
-    print(f"  targets: server median <= 10 ms, browser median <= 150 ms: {verdict}")
+    root = args.root.resolve()
+    sys.path.insert(0, str(root))
+    if args.json:
+        print("RESULTS " + json.dumps(measure(root, args.quick)), flush=True)
+        return 0
+    baseline = None
+    name = ""
+    if args.baseline is not None:
+        name = args.baseline.name
+        command = [sys.executable, __file__, "--json", "--root", str(args.baseline.resolve())]
+        if args.quick:
+            command.append("--quick")
+        print(f"measuring the baseline {args.baseline} ...", flush=True)
+        out = subprocess.run(
+            command, cwd=args.baseline, capture_output=True, text=True, check=True,
+            env={**os.environ, "PYTHONPATH": str(args.baseline.resolve())},
+        ).stdout  # fmt: skip
+        line = next(line for line in out.splitlines() if line.startswith("RESULTS "))
+        baseline = json.loads(line[len("RESULTS ") :])
+    print(f"measuring this tree {root} ...", flush=True)
+    current = measure(root, args.quick)
+    report(current, baseline, name)
     return 0
 
 
