@@ -149,12 +149,15 @@ class CoupledFingerScene:
         """Show or hide the finger (all parameter sets' nodes follow the current one)."""
         self.base_frame.visible = visible
 
-    def bounds_m(self, view: CoupledFingerView) -> tuple[np.ndarray, np.ndarray]:
-        """(low, high) (3,) m in the scene frame: a box holding the finger's reachable
-        workspace and its base (for framing the camera)."""
-        points = workspace_points_m(view.inputs.parameter_set).astype(float)
-        points = np.vstack([points, np.zeros((1, 3))]) + self.base_position_m
-        return points.min(axis=0), points.max(axis=0)
+    def points_m(self, view: CoupledFingerView, padding_m: float = 0.012) -> np.ndarray:
+        """(N, 3) m in the scene frame: the finger as drawn (every link frame's origin and the
+        fingertip) and its target, padded by ``padding_m`` (for framing the camera)."""
+        urdf = self._urdf_models[view.inputs.parameter_set]
+        points = [urdf.get_transform(link, urdf.base_link)[:3, 3] for link in urdf.link_map]
+        points.append(mm_to_scene(view.inputs.target_mm))
+        points = np.asarray(points, dtype=float) + self.base_position_m
+        corners = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)])
+        return (points[:, None, :] + padding_m * corners[None]).reshape(-1, 3)
 
     def show(self, view: CoupledFingerView) -> None:
         """Push ``view`` to the scene: finger pose, gizmo, marker colour, miss line."""

@@ -18,7 +18,7 @@ import viser
 from .coupled_scene import CoupledFingerScene
 from .errors import guarded
 from .hand_scene import DEMANDED, HandScene
-from .session import VIEWS, Session, fit_camera, hand_points_m
+from .session import PANEL_WIDTH_PX, VIEWS, Session, fit_camera, hand_points_m
 from .stability_image import MapService
 from .state import ReviewState
 from .units import scene_to_mm
@@ -29,9 +29,9 @@ LOOPBACK_HOSTS = frozenset({"127.0.0.1", "localhost", "::1"})
 
 #: Where the coupled finger's base stands, beside the palm (m, scene frame).
 COUPLED_BASE_M = (0.0, 0.24, 0.0)
-#: The page's 3D view as first opened: 1280 x 800 less viser's panel (about 1.1 wide / high),
-#: with viser's default vertical field of view; the hand is framed for it.
-INITIAL_ASPECT = 1.1
+#: The page's 3D view as first opened, with viser's default vertical field of view, a 1280 x 800
+#: window whose right 400 px the panel covers: the hand is framed in the rest.
+INITIAL_ASPECT = 1280.0 / 800.0
 INITIAL_FOV = np.radians(50.0)
 
 
@@ -57,7 +57,7 @@ class FingervizApp:
         self.sessions: dict[int, Session] = {}
         self._sessions_lock = threading.Lock()
 
-        self.server.scene.add_grid(
+        self.grid = self.server.scene.add_grid(
             "/grid", width=0.6, height=0.6, cell_size=0.01, section_size=0.05, plane="xy",
             position=(0.0, 0.1, -0.0201),
         )  # fmt: skip
@@ -162,7 +162,7 @@ class FingervizApp:
         direction, up = VIEWS["hand"]
         position, look_at = fit_camera(
             hand_points_m(self.state.hand), np.array(direction), np.array(up),
-            INITIAL_FOV, INITIAL_ASPECT,
+            INITIAL_FOV, INITIAL_ASPECT, covered_right=PANEL_WIDTH_PX / 1280.0,
         )  # fmt: skip
         camera = self.server.initial_camera
         camera.fov = float(INITIAL_FOV)

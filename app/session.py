@@ -66,6 +66,10 @@ TITLE_HTML = '<img src="data:," alt="" style="display:none" onerror="document.ti
 FRAME_PADDING_MM = 6.0
 
 
+#: Width (px) of viser's control panel, which floats over the right of the 3D view.
+PANEL_WIDTH_PX = 400.0
+
+
 def fit_camera(
     points: np.ndarray,
     direction: np.ndarray,
@@ -73,10 +77,14 @@ def fit_camera(
     fov_vertical: float,
     aspect: float,
     margin: float = 1.06,
+    covered_right: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(position, look_at): a camera looking along ``-direction`` at ``points`` ((N, 3) m) that
     puts every point inside its view, as close as that allows (perspective, ``fov_vertical``
-    rad, width / height ``aspect``), ``margin`` times farther."""
+    rad, width / height ``aspect``), ``margin`` times farther.
+
+    ``covered_right``: the fraction of the view's width on the right that the control panel
+    covers; the points are fitted into the rest and centred there."""
     points = np.asarray(points, dtype=float)
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     back = np.asarray(direction, dtype=float)
@@ -91,9 +99,36 @@ def fit_camera(
     x, y, z = relative @ right, relative @ true_up, relative @ forward
     tan_v = math.tan(fov_vertical / 2.0)
     tan_h = tan_v * aspect
-    distance = float(np.max(np.maximum(np.abs(x) / tan_h - z, np.abs(y) / tan_v - z)))
-    distance = max(distance, 1e-3) * margin
-    return centre + back * distance, centre
+    # The camera sits at centre - forward D + right s + up t. A point is in view when
+    # -tan_h <= (x - s) / (D + z) <= tan_h (1 - 2 covered) and |y - t| <= tan_v (D + z): for a
+    # given D, s and t exist iff these intervals meet; the smallest such D is found by
+    # bisection (feasibility only grows with D), then s and t are the intervals' middles.
+    right_edge = tan_h * (1.0 - 2.0 * covered_right)
+
+    def offsets(distance: float) -> tuple[float, float, float, float]:
+        depth = distance + z
+        return (
+            float(np.max(x - right_edge * depth)),
+            float(np.min(x + tan_h * depth)),
+            float(np.max(y - tan_v * depth)),
+            float(np.min(y + tan_v * depth)),
+        )
+
+    def fits(distance: float) -> bool:
+        s_low, s_high, t_low, t_high = offsets(distance)
+        return s_low <= s_high and t_low <= t_high and bool(np.all(distance + z > 0.0))
+
+    high = max(1e-3, float(np.max(np.abs(relative)))) * 4.0 / min(tan_v, right_edge + tan_h)
+    while not fits(high):
+        high *= 2.0
+    low = 0.0
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        low, high = (low, middle) if fits(middle) else (middle, high)
+    distance = high * margin
+    s_low, s_high, t_low, t_high = offsets(distance)
+    look_at = centre + right * (0.5 * (s_low + s_high)) + true_up * (0.5 * (t_low + t_high))
+    return look_at + back * distance, look_at
 
 
 def hand_points_m(view: HandView) -> np.ndarray:
@@ -285,27 +320,30 @@ class Session:
             self._workspace.visible = False
 
     # -- the camera ------------------------------------------------------------------------
-    def _camera_shape(self) -> tuple[float, float]:
+    def _camera_shape(self) -> tuple[float, float, float]:
+        """(vertical field of view rad, width / height, fraction covered by the panel)."""
         camera = self.client.camera
         if camera.update_timestamp == 0.0:
-            return math.radians(50.0), 1.1
-        return float(camera.fov), float(camera.aspect)
+            return math.radians(50.0), 1.6, PANEL_WIDTH_PX / 1280.0
+        width = float(camera.image_width)
+        covered = PANEL_WIDTH_PX / width if width > 2.0 * PANEL_WIDTH_PX else 0.0
+        return float(camera.fov), float(camera.aspect), covered
 
     def frame(self, kind: str) -> None:
         """Point this person's camera at the hand ("hand", "top", "side") or at the coupled
         finger ("coupled"), as close as the view allows."""
-        fov, aspect = self._camera_shape()
-        if kind == "coupled":
-            low, high = self.app.coupled_scene.bounds_m(self.app.state.coupled)
-            points = np.array([[a, b, c] for a in (low[0], high[0]) for b in (low[1], high[1])
-                               for c in (low[2], high[2])])  # fmt: skip
-            direction, up = (0.25, -1.0, 0.35), (0.0, 0.0, 1.0)
+        fov, aspect, covered = self._camera_shape()
+        if kind == "coupled":  # from the side away from the hand: it bends in its x-z plane
+            points = self.app.coupled_scene.points_m(self.app.state.coupled)
+            direction, up = (0.3, 1.0, 0.35), (0.0, 0.0, 1.0)
         elif kind in VIEWS:
             points = hand_points_m(self.app.state.hand)
             direction, up = VIEWS[kind]
         else:
             raise ValueError(f"view must be hand, coupled, top or side; got {kind!r}")
-        position, look_at = fit_camera(points, np.array(direction), np.array(up), fov, aspect)
+        position, look_at = fit_camera(
+            points, np.array(direction), np.array(up), fov, aspect, covered_right=covered
+        )
         camera = self.client.camera
         with self.client.atomic():
             camera.up_direction = up

@@ -747,7 +747,10 @@ def test_the_camera_frames_every_point() -> None:
         direction = rng.normal(size=3)
         direction[2] = abs(direction[2]) + 0.2
         fov, aspect = math.radians(rng.uniform(30, 70)), rng.uniform(0.6, 2.0)
-        position, look_at = fit_camera(points, direction, np.array([0.0, 0.0, 1.0]), fov, aspect)
+        covered = rng.uniform(0.0, 0.4)
+        position, look_at = fit_camera(
+            points, direction, np.array([0.0, 0.0, 1.0]), fov, aspect, covered_right=covered
+        )
         forward = (look_at - position) / np.linalg.norm(look_at - position)
         right = np.cross(forward, [0.0, 0.0, 1.0])
         right /= np.linalg.norm(right)
@@ -755,11 +758,14 @@ def test_the_camera_frames_every_point() -> None:
         relative = points - position
         depth = relative @ forward
         assert np.all(depth > 0)
-        x = (relative @ right) / depth / (math.tan(fov / 2) * aspect)
+        x = (relative @ right) / depth / (math.tan(fov / 2) * aspect)  # -1..1 across the view
         y = (relative @ up) / depth / math.tan(fov / 2)
-        extent = max(np.abs(x).max(), np.abs(y).max())
-        assert extent <= 1.0
-        assert extent > 0.9  # the margin is 6 %: the hand fills the view
+        # Inside the part the panel leaves uncovered, [-1, 1 - 2 covered] across.
+        assert x.min() >= -1.0 - 1e-9 and x.max() <= 1.0 - 2.0 * covered + 1e-9
+        assert np.abs(y).max() <= 1.0 + 1e-9
+        half = 1.0 - covered
+        extent = max((x.max() - x.min()) / (2 * half), (y.max() - y.min()) / 2)
+        assert extent > 0.85  # the margin is 6 %: the points fill the uncovered view
 
 
 def test_view_buttons_move_this_persons_camera(page) -> None:
@@ -769,8 +775,13 @@ def test_view_buttons_move_this_persons_camera(page) -> None:
     direction = np.asarray(camera.position) - np.asarray(camera.look_at)
     assert direction[2] / np.linalg.norm(direction) > 0.99
     click(page.views, "Coupled")
-    low, high = page.app.coupled_scene.bounds_m(page.app.state.coupled)
-    np.testing.assert_allclose(camera.look_at, 0.5 * (low + high), atol=1e-9)
+    points = page.app.coupled_scene.points_m(page.app.state.coupled)
+    forward = np.asarray(camera.look_at) - np.asarray(camera.position)
+    forward /= np.linalg.norm(forward)
+    depth = (points - np.asarray(camera.position)) @ forward
+    assert np.all(depth > 0.0)  # the coupled finger is in front of the camera
+    sideways = np.linalg.norm(np.cross(points - np.asarray(camera.position), forward), axis=1)
+    assert np.all(sideways / depth < math.tan(math.radians(50.0) / 2) * 880 / 800)
 
 
 def test_interfering_poses_are_flagged_with_the_pair_named(page) -> None:
