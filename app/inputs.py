@@ -19,6 +19,8 @@ import math
 import re
 from dataclasses import dataclass
 
+from kinematics.spherical_finger_params import ASSEMBLY_MODES, P8_SIDES
+
 from .units import deg, rad
 
 
@@ -186,19 +188,19 @@ DESIGN_FIELDS: tuple[DesignField, ...] = (
         hint="on the rocker, from ray P5->P7 to ray P5->P4",
     ),
     DesignField(
-        "rssr_assembly", "RSSR assembly", "", SECTION_ASSUMPTIONS, choices=("open", "crossed"),
+        "rssr_assembly", "RSSR assembly", "", SECTION_ASSUMPTIONS, choices=ASSEMBLY_MODES,
         hint="which of the RSSR loop's two assembly modes the finger is built in",
     ),
     DesignField(
         "five_bar_assembly", "five-bar assembly", "", SECTION_ASSUMPTIONS,
-        choices=("open", "crossed"),
+        choices=ASSEMBLY_MODES,
         hint="which of the five-bar loop's two assembly modes the finger is built in",
     ),
-    # The lead adds SphericalFingerParams.p8_side; once it is there, this is its entry:
-    # DesignField(
-    #     "p8_side", "P8 side", "", SECTION_ASSUMPTIONS, choices=("dorsal", "palmar"),
-    #     hint="which side of the distal phalanx the RSSR rod's joint P8 is mirrored to",
-    # ),
+    DesignField(
+        "p8_side", "P8 side", "", SECTION_ASSUMPTIONS, choices=P8_SIDES,
+        hint="which side of the distal phalanx carries the RSSR rod's joint P8 (dorsal: away "
+        "from the contact normal n4)",
+    ),
     DesignField(
         "k1", "k1 contact S1 from O2 (mm)", "mm", SECTION_ASSUMPTIONS, _CONTACT,
         hint="along the crank chord O2O3; Table 1: l1/2",

@@ -25,12 +25,8 @@ from kinematics.coupled_finger import (
     solve_ik,
     solve_ik_paper,
 )
-from kinematics.hand import (
-    FingertipIKResult,
-    HandParams,
-    grasp_configuration,
-    solve_fingertip_ik,
-)
+from kinematics.hand import HandParams, grasp_configuration
+from kinematics.hand_ik import FingertipIKResult, solve_fingertip_ik
 from kinematics.spherical_finger import SphericalFingerParams
 
 from .hand_state import (

@@ -23,10 +23,12 @@ stated once here (tables below) and in ``kinematics/README.md``, section "Interf
 * against the palm (the disc of :class:`kinematics.hand.HandParams`: radius ``palm_radius``,
   ``-palm_thickness <= z <= 0`` in the palm frame H), every link except those mounted on the palm
   face (:data:`PALM_MOUNTED_LINKS`): the palm bracket P11P1 and the proximal link O2O5 lie on it,
-  the cranks, cross 1 and the lever pivot on the O1 axis, which lies in the face (h = l1/2), and
-  the actuator is fixed to the palm at P11; each touches the face by construction. A crank
-  cannot enter the palm without its far end, O3 or O4, which is the coupler's end: the coupler
-  (checked) reports it.
+  cross 1 sits on the O1 axis, which lies in the face (h = l1/2), and the housed links run
+  through it; each touches the face by construction. The cranks pivot on the O1 axis too (at
+  O2, O5: :data:`PALM_PIVOTS`): a round link pivoting on the face dips its radius into it by
+  construction (the palm is recessed there), so a crank is checked by its centre line beyond one
+  radius from its pivot: it interferes when that line enters the palm (theta1 = -100 deg swings
+  the finger under the palm, and only the cranks still pierce it).
 
 Units: mm, rad. Batch dimensions first; vectorised over many poses (a user sweeps).
 """
@@ -43,9 +45,21 @@ from types import MappingProxyType
 import numpy as np
 
 from kinematics._validation import as_float_array
-from kinematics.hand import FINGER_COUNT, HandParams, HandPose, hand_pose
-from kinematics.link_shapes import LINK_CAPSULES, TRANSMISSION_LINKS
-from kinematics.spherical_finger import LINK_NAMES, POINT_NAMES, SphericalFingerParams
+from kinematics.hand import (
+    FINGER_COUNT,
+    HandParams,
+    HandPose,
+    _check_finger,
+    _constants,
+    hand_pose,
+)
+from kinematics.link_shapes import _A, _B, _RADIUS, LINK_CAPSULES, TRANSMISSION_LINKS
+from kinematics.spherical_finger import (
+    LINK_NAMES,
+    POINT_NAMES,
+    SphericalFingerParams,
+    finger_geometry,
+)
 from kinematics.status import Status
 
 __all__ = [
@@ -55,6 +69,7 @@ __all__ = [
     "INTERFERENCE_TOLERANCE_MM",
     "LINK_LABELS",
     "PALM_MOUNTED_LINKS",
+    "PALM_PIVOTS",
     "TRANSMISSION_LINKS",
     "CheckedPair",
     "InterferenceResult",
@@ -396,11 +411,22 @@ def _pair_distance(start: np.ndarray, end: np.ndarray, i: np.ndarray, j: np.ndar
     c = di[0] * r[0] + di[1] * r[1] + di[2] * r[2]
     f = dj[0] * r[0] + dj[1] * r[1] + dj[2] * r[2]
     rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    n = [
+        di[1] * dj[2] - di[2] * dj[1],
+        di[2] * dj[0] - di[0] * dj[2],
+        di[0] * dj[1] - di[1] * dj[0],
+    ]
+    nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2]
+    # (q0 - p0) x d2 = -r x dj
+    w = [
+        -(r[1] * dj[2] - r[2] * dj[1]),
+        -(r[2] * dj[0] - r[0] * dj[2]),
+        -(r[0] * dj[1] - r[1] * dj[0]),
+    ]
     tiny = np.finfo(float).tiny
-    denom = a * e - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.clip((b * f - c * e) / denom, 0.0, 1.0)
-        s[~((denom > 1e-12 * a * e) & (a > tiny))] = 0.0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = np.clip((w[0] * n[0] + w[1] * n[1] + w[2] * n[2]) / nn, 0.0, 1.0)
+        s[~((nn > 0.0) & (a > tiny) & (e > tiny))] = 0.0
         t = np.clip((b * s + f) / e, 0.0, 1.0)
         t[~(e > tiny)] = 0.0
         s = np.clip((t * b - c) / a, 0.0, 1.0)
@@ -479,7 +505,8 @@ class InterferenceResult:
         return self.status == Status.INTERFERENCE.value
 
     def pairs_at(self, *index: int) -> tuple[InterferingPair, ...]:
-        """The interfering pairs of the pose at ``index`` (none for one pose), worst first."""
+        """The interfering pairs of the pose at ``index`` (no index for a single pose), worst
+        first."""
         values = np.asarray(self.pair_clearance[index])
         if values.ndim != 1:
             raise ValueError(
@@ -513,7 +540,7 @@ def _read_only(array: np.ndarray) -> np.ndarray:
     return array
 
 
-_EVALUABLE = (Status.OK.value, Status.SINGULAR.value)
+_EVALUABLE = (Status.OK.value, Status.SINGULAR.value, Status.NEAR_SINGULAR.value)
 
 
 def _evaluate(
@@ -648,8 +675,6 @@ def pose_interference(pose: HandPose, hand: HandParams | None = None) -> Interfe
 
 def _capsule_arrays(points: np.ndarray):
     """Capsule ends ``(N, F n, 3)`` and radii ``(F n,)`` from points ``(N, F, 25, 3)``."""
-    from kinematics.link_shapes import _A, _B, _RADIUS
-
     n, f = points.shape[:2]
     start = points[:, :, _A, :].reshape(n, f * _A.size, 3)
     end = points[:, :, _B, :].reshape(n, f * _B.size, 3)
@@ -695,9 +720,6 @@ def finger_interference(
         ValueError: ``q`` has the wrong shape or a NaN/inf entry; ``finger`` not 0-2.
         TypeError: ``params`` of the wrong type.
     """
-    from kinematics.hand import _check_finger, _constants
-    from kinematics.spherical_finger import finger_geometry
-
     hand = _check_hand(params)
     finger = _check_finger(finger)
     q = as_float_array("q", q, (4,))

@@ -416,13 +416,31 @@ def test_a_design_the_core_refuses_is_explained_in_degrees(page, caplog) -> None
 def test_assumptions_edit_the_open_choices(page) -> None:
     app = page.app
     design_panel = page.hand_panel.design
-    expected = SphericalFingerParams(rssr_assembly="crossed", q3=2.0)
+    expected = SphericalFingerParams(rssr_assembly="crossed", q3=2.0, p8_side="palmar")
     design_panel.boxes["rssr_assembly"].value = "crossed"
+    design_panel.boxes["p8_side"].value = "palmar"
     type_text(design_panel.boxes["q3"], "2")
     assert app.state.hand.inputs.design == DESIGN
     press_enter(design_panel.forms["Assumptions"])
     assert app.state.hand.inputs.design == expected
     assert_colours_follow_the_core(app)
+
+
+def test_the_editor_has_every_field_a_review_edits() -> None:
+    """Table 1 and the assumptions the paper leaves open, from one field table; each field of
+    the table is a field of the core's design (so adding one is one entry)."""
+    from dataclasses import fields
+
+    from app.inputs import DESIGN_FIELDS, SECTION_ASSUMPTIONS, SECTION_TABLE_1
+
+    names = {f.name for f in fields(SphericalFingerParams)}
+    sections = {field.name: field.section for field in DESIGN_FIELDS}
+    assert set(sections) <= names
+    table_1 = {"alpha", "eta", "l1", "l2", "l3", "a0", "a1", "a2", "b1", "b2", "c0", "c1", "c2"}
+    assumptions = {"lever_angle", "rocker_angle", "rssr_assembly", "five_bar_assembly",
+                   "delta7", "k1", "k2", "k3", "k4", "q3", "q4", "p8_side"}  # fmt: skip
+    assert {n for n, s in sections.items() if s == SECTION_TABLE_1} == table_1
+    assert {n for n, s in sections.items() if s == SECTION_ASSUMPTIONS} == assumptions
 
 
 def test_poses_past_a_stop_are_flagged_not_graded(page) -> None:

@@ -25,8 +25,8 @@ from kinematics.hand import (  # noqa: E402
     HandParams,
     grasp_configuration,
     hand_pose,
-    solve_fingertip_ik,
 )
+from kinematics.hand_ik import solve_fingertip_ik  # noqa: E402
 from kinematics.interference import (  # noqa: E402
     CONCURRENT_POINTS,
     FINGER_JOINTS,
@@ -409,3 +409,22 @@ def test_segment_to_palm_distance_matches_sampling_everywhere() -> None:
         step = float(np.linalg.norm(b[k] - a[k])) / 4000
         assert exact[k] <= samples.min() + 1e-7
         assert samples.min() - exact[k] <= step + 1e-7
+
+
+def test_fast_pair_distance_equals_segment_distance() -> None:
+    """The interference check's component form of the segment distance equals the public one,
+    on hand capsules and on random, degenerate and nearly parallel segments."""
+    from kinematics.interference import _pair_distance
+    from kinematics.link_shapes import segment_distance
+
+    rng = np.random.default_rng(40)
+    start = rng.normal(scale=30.0, size=(6, 40, 3))
+    end = start + rng.normal(scale=30.0, size=(6, 40, 3))
+    end[:, :5] = start[:, :5]  # points
+    end[:, 5:10] = start[:, 5:10] + 1e-7 * rng.normal(size=(6, 5, 3))  # nearly points
+    start[:, 10:15] = start[:, 5:10] + np.array([0.0, 0.0, 2.0])
+    end[:, 10:15] = end[:, 5:10] + np.array([0.0, 0.0, 2.0])
+    i, j = np.triu_indices(40, 1)
+    fast = _pair_distance(start, end, i, j)
+    slow = segment_distance(start[:, i], end[:, i], start[:, j], end[:, j])
+    assert np.max(np.abs(fast - slow)) < 1e-6
