@@ -80,35 +80,18 @@ class CoupledFingerScene:
         self.server = server
         self.root = root
         self.base_frame = server.scene.add_frame(root, show_axes=False, position=base_position_m)
-        # One URDF per parameter set, loaded once; switching sets toggles their visibility.
+        # One URDF per parameter set, loaded the first time it is chosen; switching sets
+        # toggles their visibility.
         self._urdf_models: dict[str, yourdfpy.URDF] = {}
         self._urdfs: dict[str, ViserUrdf] = {}
         self._urdf_frames: dict[str, viser.FrameHandle] = {}
-        for parameter_set in COUPLED_PARAMETER_SETS:
-            node = f"{root}/finger_{parameter_set}"
-            self._urdf_frames[parameter_set] = server.scene.add_frame(node, show_axes=False)
-            self._urdf_models[parameter_set] = load_coupled_urdf(parameter_set)
-            self._urdfs[parameter_set] = ViserUrdf(
-                server, self._urdf_models[parameter_set], root_node_name=node
-            )
+        self._urdf(view.inputs.parameter_set)  # the others when first chosen
         # The ghost: the other solver's pose when comparing (a translucent copy per set).
+        # The ghost: the other solver's pose when comparing, a translucent copy per set, built
+        # the first time it is shown (most pages never compare: their first load is lighter).
         self._ghost_models: dict[str, yourdfpy.URDF] = {}
         self._ghosts: dict[str, ViserUrdf] = {}
         self._ghost_frames: dict[str, viser.FrameHandle] = {}
-        for parameter_set in COUPLED_PARAMETER_SETS:
-            node = f"{root}/ghost_{parameter_set}"
-            self._ghost_frames[parameter_set] = server.scene.add_frame(
-                node, show_axes=False, visible=False
-            )
-            self._ghost_models[parameter_set] = load_coupled_urdf(
-                parameter_set, inflate_m=GHOST_INFLATE_M
-            )
-            self._ghosts[parameter_set] = ViserUrdf(
-                server,
-                self._ghost_models[parameter_set],
-                root_node_name=node,
-                mesh_color_override=COLOUR_GHOST,
-            )
         self._parameter_set = view.inputs.parameter_set
         target_m = mm_to_scene(view.inputs.target_mm)
         self.gizmo = server.scene.add_transform_controls(
@@ -136,6 +119,33 @@ class CoupledFingerScene:
         """The yourdfpy model currently drawn (its configuration follows the view)."""
         return self._urdf_models[self._parameter_set]
 
+    def _urdf(self, parameter_set: str) -> ViserUrdf:
+        if parameter_set not in self._urdfs:
+            node = f"{self.root}/finger_{parameter_set}"
+            self._urdf_frames[parameter_set] = self.server.scene.add_frame(node, show_axes=False)
+            self._urdf_models[parameter_set] = load_coupled_urdf(parameter_set)
+            self._urdfs[parameter_set] = ViserUrdf(
+                self.server, self._urdf_models[parameter_set], root_node_name=node
+            )
+        return self._urdfs[parameter_set]
+
+    def _ghost(self, parameter_set: str) -> ViserUrdf:
+        if parameter_set not in self._ghosts:
+            node = f"{self.root}/ghost_{parameter_set}"
+            self._ghost_frames[parameter_set] = self.server.scene.add_frame(
+                node, show_axes=False, visible=False
+            )
+            self._ghost_models[parameter_set] = load_coupled_urdf(
+                parameter_set, inflate_m=GHOST_INFLATE_M
+            )
+            self._ghosts[parameter_set] = ViserUrdf(
+                self.server,
+                self._ghost_models[parameter_set],
+                root_node_name=node,
+                mesh_color_override=COLOUR_GHOST,
+            )
+        return self._ghosts[parameter_set]
+
     @property
     def ghost_urdf(self) -> yourdfpy.URDF:
         """The yourdfpy model of the ghost (the compared solver's pose)."""
@@ -143,7 +153,8 @@ class CoupledFingerScene:
 
     @property
     def ghost_visible(self) -> bool:
-        return bool(self._ghost_frames[self._parameter_set].visible)
+        frame = self._ghost_frames.get(self._parameter_set)
+        return frame is not None and bool(frame.visible)
 
     def set_finger_visible(self, visible: bool) -> None:
         """Show or hide the finger (all parameter sets' nodes follow the current one)."""
@@ -163,16 +174,17 @@ class CoupledFingerScene:
         """Push ``view`` to the scene: finger pose, gizmo, marker colour, miss line."""
         result = view.shown
         self._parameter_set = view.inputs.parameter_set
+        urdf = self._urdf(self._parameter_set)
         for parameter_set, frame in self._urdf_frames.items():
             frame.visible = parameter_set == self._parameter_set
         q = np.asarray(result.q, dtype=float)
         # q3 follows q2 through the URDF's mimic joint.
-        self._urdfs[self._parameter_set].update_cfg(q[:3])
+        urdf.update_cfg(q[:3])
         ghost = view.ghost
+        if ghost is not None:
+            self._ghost(self._parameter_set).update_cfg(np.asarray(ghost.q, dtype=float)[:3])
         for parameter_set, frame in self._ghost_frames.items():
             frame.visible = ghost is not None and parameter_set == self._parameter_set
-        if ghost is not None:
-            self._ghosts[self._parameter_set].update_cfg(np.asarray(ghost.q, dtype=float)[:3])
         target_m = mm_to_scene(view.inputs.target_mm)
         if not np.allclose(self.gizmo.position, target_m, atol=1e-9):
             self.gizmo.position = tuple(target_m)

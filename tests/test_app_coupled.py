@@ -195,7 +195,9 @@ def test_the_ghost_is_a_shell_around_the_finger(page) -> None:
     """The compared solver's pose is drawn inflated (no surface at the finger's own depth)."""
     from app.coupled_scene import GHOST_INFLATE_M
 
+    page.coupled_panel.compare.value = True
     scene = page.app.coupled_scene
+    assert scene.ghost_visible
     finger = scene._urdf_models["table_i"].scene.geometry
     ghost = scene._ghost_models["table_i"].scene.geometry
     for name, mesh in finger.items():
