@@ -233,6 +233,7 @@ class HandPanel:
         self._local = threading.local()
         self._shown_marker: str | None = None
         self._shown_picture: MapPicture | None = None
+        self._map_lock = threading.Lock()
         self._target_shown: tuple[str, str, str] | None = None
         self._slider_shown: dict[int, tuple] = {}
         self._readout_shown: str | None = None
@@ -501,20 +502,24 @@ class HandPanel:
     ) -> None:
         """The map: the picture (only when it changed) and the markers (theta2, theta6, label)
         over it; ``busy``: a slice being computed for this person (the old picture stays,
-        veiled, until the new one is ready)."""
-        if picture is not None and picture is not self._shown_picture:
-            self.map_picture.content = picture.html
-            self._shown_picture = picture
-        shown = self._shown_picture
-        if shown is None:
-            text = "computing the map …"
-            marker = f'<div style="padding:0 0.6em;font-size:0.85em">{text}</div>'
-        else:
-            note = busy.slice_text() if busy is not None else None
-            marker = shown.marker_html(markers, busy=note)
-        if marker != self._shown_marker:
-            self.map_marker.content = marker
-            self._shown_marker = marker
+        veiled, until the new one is ready). Called from the GUI thread and from the map's
+        worker: one at a time."""
+        with self._map_lock:
+            if picture is not None and picture is not self._shown_picture:
+                self.map_picture.content = picture.html
+                self._shown_picture = picture
+            shown = self._shown_picture
+            if busy is not None and shown is not None and shown.request == busy:
+                busy = None  # delivered meanwhile by the worker
+            if shown is None:
+                text = "computing the map …"
+                marker = f'<div style="padding:0 0.6em;font-size:0.85em">{text}</div>'
+            else:
+                note = busy.slice_text() if busy is not None else None
+                marker = shown.marker_html(markers, busy=note)
+            if marker != self._shown_marker:
+                self.map_marker.content = marker
+                self._shown_marker = marker
 
 
 __all__ = [

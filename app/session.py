@@ -30,7 +30,7 @@ from .coupled_scene import COLOUR_WORKSPACE, workspace_points_m
 from .errors import guarded, notify_client
 from .hand_panel import HandPanel
 from .hand_scene import HandScene
-from .hand_state import HandView
+from .hand_state import FINGER_CHOICES, HandView
 from .spatial_finger_scene import TOGGLE_GROUPS
 from .stability_image import MapPicture, MapRequest
 from .state import CoupledFingerView
@@ -237,7 +237,7 @@ class Session:
 
     def select(self, choice: str) -> None:
         """Which finger this person's sliders, map and target drive ("all", "1".."3")."""
-        if choice not in ("all", "1", "2", "3"):
+        if choice not in FINGER_CHOICES:
             raise ValueError(f"finger must be all, 1, 2 or 3; got {choice!r}")
         if choice == self.selected:
             return
@@ -315,7 +315,6 @@ class Session:
             else:
                 self._workspace.points = points
                 self._workspace.visible = True
-            self._workspace_set = view.inputs.parameter_set
         elif self._workspace is not None:
             self._workspace.visible = False
 
