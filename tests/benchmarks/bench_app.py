@@ -183,9 +183,10 @@ def core_floor(n: int) -> list[float]:
     from kinematics.spherical_finger import contact_forces, finger_geometry
 
     params = HandParams()
-    q = grasp_configuration("neutral", params)
+    q = np.array(grasp_configuration("neutral", params))
     times = []
     for i in range(n + 20):
+        q = q.copy()  # the core may mark the array it was given read-only
         q[0, 1] = math.radians(-150.0 + 80.0 * (i % 7) / 7.0)
         start = time.perf_counter()
         finger_geometry(q, params.finger)

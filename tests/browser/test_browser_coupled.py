@@ -50,7 +50,12 @@ def test_page_connects_shows_the_finger_and_follows_a_typed_target(running_app, 
             what="the typed target to reach the server",
         )
         expected = solve_ik(np.array([-62.0, 0.0, 107.0]), CoupledFingerParams())
-        np.testing.assert_allclose(app.coupled_scene.urdf.cfg, expected.q[:3], atol=1e-12)
+        # The state changes before its listeners draw it: wait for the drawn finger.
+        wait_until(
+            page,
+            lambda: np.allclose(app.coupled_scene.urdf.cfg, expected.q[:3], atol=1e-12),
+            what="the finger to be drawn at the new pose",
+        )
 
         after = _finger_pixels(app, page)
         assert after.sum() > 400
