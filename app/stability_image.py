@@ -266,7 +266,7 @@ def _picture_html(request: MapRequest, png: str, contour: str, limit: float) -> 
             home = (
                 f'<div style="position:absolute;left:{x:.2f}%;top:{y:.2f}%;width:6px;'
                 'height:6px;margin:-3px 0 0 -3px;border-radius:50%;background:#000"></div>'
-                f'<div style="position:absolute;left:{x:.2f}%;top:{y:.2f}%;margin:-14px 0 0 '
+                f'<div style="position:absolute;left:{x:.2f}%;top:{y:.2f}%;margin:3px 0 0 '
                 '5px;font-size:10px">home</div>'
             )
     stops = ", ".join(
