@@ -7,7 +7,9 @@ Run from the repository root (needs Debian's Chromium at /usr/bin/chromium)::
     python tests/benchmarks/bench_app.py --baseline OLD_TREE   # and a previous checkout, same run
 
 Prints, in one run (for this tree and, with ``--baseline``, beside it the same measurements of
-another checkout of the project, e.g. ``git worktree add /tmp/old <commit>``, with the ratio):
+another checkout of the project, e.g. ``git worktree add /tmp/old <commit>``, with the ratio;
+each phase runs in a fresh process per tree, the trees alternating ``--rounds`` times, and the
+samples are pooled):
 
 1. the reference: the core's own work for one change (``finger_geometry`` and
    ``contact_forces`` of the three fingers), median; server figures are also given as a
@@ -83,8 +85,9 @@ SPLIT = """() => {
   return [first - window.__t0, after.find(([t, f]) => t === first)[1] - first];
 }"""
 #: The first changes after a page connects are slow (shaders and code paths warming up in the
-#: software renderer); they are made but not counted.
-WARM_UP = 3
+#: software renderer, and viser's adaptive pixel ratio settling, which resizes the canvas);
+#: they are made but not counted.
+WARM_UP = 12
 
 
 def free_port() -> int:
@@ -298,33 +301,66 @@ def startup(root: Path) -> dict:
     return {"ready": ready, "first_frame_after_open": now - opened, "first_frame": now - start}
 
 
-def measure(root: Path, quick: bool) -> dict:
-    """Every figure for the checkout at ``root`` (whose ``app`` is imported)."""
-    changes = 60 if quick else 200
-    repeats = 10 if quick else 30
+PHASES = ("server", "browser", "startup")
+
+
+def measure(root: Path, quick: bool, phase: str) -> dict:
+    """Raw samples (seconds) of one phase for the checkout at ``root`` (whose ``app`` is
+    imported)."""
+    changes = 60 if quick else 150
+    repeats = 8 if quick else 15
+    if phase == "startup":
+        return {key: [value] for key, value in startup(root).items()}
     from app.server import FingervizApp
 
-    results: dict = {"core_floor": summary(core_floor(changes))}
+    results: dict = {}
     app = FingervizApp(port=free_port())
     try:
-        with Pages(app.url, 1) as pages:
-            panel = hand_panel(app)
-            slider_sweep(panel, 20, "finger 1")  # warm up
-            one, sent = slider_sweep(panel, changes, "finger 1", pages)
-            results["server_one"] = summary(one)
-            results["bytes_per_change"] = float(np.median(sent))
-            results["server_all"] = summary(slider_sweep(panel, changes, "all three")[0])
-        with Pages(app.url, 10):
-            panel = hand_panel(app)
-            results["server_ten"] = summary(slider_sweep(panel, changes, "finger 1")[0])
-        splits = browser_latency(app.url, repeats)
-        results["browser_reply"] = summary([a for a, _ in splits])
-        results["browser_render"] = summary([b for _, b in splits])
-        results["browser_total"] = summary([a + b for a, b in splits])
+        if phase == "server":
+            results["core_floor"] = core_floor(changes)
+            with Pages(app.url, 1) as pages:
+                panel = hand_panel(app)
+                slider_sweep(panel, 20, "finger 1")  # warm up
+                results["server_one"], sent = slider_sweep(panel, changes, "finger 1", pages)
+                results["bytes_per_change"] = sent
+                results["server_all"] = slider_sweep(panel, changes, "all three")[0]
+            with Pages(app.url, 10):
+                panel = hand_panel(app)
+                results["server_ten"] = slider_sweep(panel, changes, "finger 1")[0]
+        else:
+            splits = browser_latency(app.url, repeats)
+            results["browser_reply"] = [a for a, _ in splits]
+            results["browser_render"] = [b for _, b in splits]
+            results["browser_total"] = [a + b for a, b in splits]
     finally:
         app.stop()
-    results["startup"] = startup(root)
     return results
+
+
+def run_phase(tree: Path, phase: str, quick: bool) -> dict:
+    """One phase in a fresh process for ``tree`` (both trees are measured the same way)."""
+    command = [sys.executable, __file__, "--json", phase, "--root", str(tree)]
+    if quick:
+        command.append("--quick")
+    out = subprocess.run(
+        command, cwd=tree, capture_output=True, text=True, check=True,
+        env={**os.environ, "PYTHONPATH": str(tree)},
+    ).stdout  # fmt: skip
+    line = next(line for line in out.splitlines() if line.startswith("RESULTS "))
+    return json.loads(line[len("RESULTS ") :])
+
+
+def pooled(samples: dict) -> dict:
+    """Summaries of pooled raw samples: ms for times, bytes as they are, s for start-up."""
+    out: dict = {}
+    for key, values in samples.items():
+        if key == "bytes_per_change":
+            out[key] = float(np.median(values))
+        elif key in ("ready", "first_frame_after_open", "first_frame"):
+            out.setdefault("startup", {})[key] = float(np.median(values))
+        else:
+            out[key] = summary(values)
+    return out
 
 
 def _cell(value: float | None, unit: str, digits: int = 2) -> str:
@@ -396,30 +432,30 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     parser.add_argument("--baseline", type=Path, help="another checkout, measured in this run")
+    parser.add_argument("--rounds", type=int, default=2, help="alternations of the two trees")
     parser.add_argument("--root", type=Path, default=Path(__file__).resolve().parents[2])
-    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    parser.add_argument("--json", choices=PHASES, help="(internal) one phase, as JSON")
     args = parser.parse_args()
     root = args.root.resolve()
     sys.path.insert(0, str(root))
     if args.json:
-        print("RESULTS " + json.dumps(measure(root, args.quick)), flush=True)
+        print("RESULTS " + json.dumps(measure(root, args.quick, args.json)), flush=True)
         return 0
-    baseline = None
-    name = ""
+    trees = {"this tree": root}
     if args.baseline is not None:
-        name = args.baseline.name
-        command = [sys.executable, __file__, "--json", "--root", str(args.baseline.resolve())]
-        if args.quick:
-            command.append("--quick")
-        print(f"measuring the baseline {args.baseline} ...", flush=True)
-        out = subprocess.run(
-            command, cwd=args.baseline, capture_output=True, text=True, check=True,
-            env={**os.environ, "PYTHONPATH": str(args.baseline.resolve())},
-        ).stdout  # fmt: skip
-        line = next(line for line in out.splitlines() if line.startswith("RESULTS "))
-        baseline = json.loads(line[len("RESULTS ") :])
-    print(f"measuring this tree {root} ...", flush=True)
-    current = measure(root, args.quick)
+        trees["baseline"] = args.baseline.resolve()
+    samples: dict[str, dict] = {name: {} for name in trees}
+    # Phase by phase, the trees alternate (ABAB): a machine whose load drifts during the run
+    # weighs on both alike.
+    for phase in PHASES:
+        for round_ in range(args.rounds):
+            for name, tree in trees.items():
+                print(f"  {phase}, round {round_ + 1}: {name} ({tree})", flush=True)
+                for key, values in run_phase(tree, phase, args.quick).items():
+                    samples[name].setdefault(key, []).extend(values)
+    current = pooled(samples["this tree"])
+    baseline = pooled(samples["baseline"]) if "baseline" in samples else None
+    name = args.baseline.name if args.baseline is not None else ""
     report(current, baseline, name)
     return 0
 
