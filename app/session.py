@@ -44,7 +44,7 @@ LOG = logging.getLogger("fingerviz")
 COLOUR_TARGET_REACHED = (40, 170, 80)
 COLOUR_TARGET_MISSED = (235, 120, 20)
 
-#: Display toggles: name -> (label, shown by default). The hand's come from the scene's groups.
+#: Display toggles: name -> label (the hand's defaults come from the scene's groups).
 TOGGLE_LABELS = {
     "show_transmission": "Show transmission",
     "show_spherical": "Show spherical axes and arcs",
