@@ -2,12 +2,17 @@
 
 Everything here is drawn under the scene node ``/coupled`` whose origin is the finger's base
 (the q0 axis at the base). Scene lengths are metres: core millimetres are converted once, in
-:mod:`app.units`.
+:mod:`app.units`. The target is shared (one gizmo for everyone); the workspace cloud is a
+person's own (:mod:`app.session`).
+
+The compared solver's pose (the "ghost") is a translucent amber copy whose meshes are inflated
+by :data:`GHOST_INFLATE_M` along their normals: where both solvers agree the ghost is a thin
+shell around the finger, never a surface at the same depth (which z-fights).
 """
 
 from __future__ import annotations
 
-from functools import partial
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +34,9 @@ COLOUR_NOT_REACHED = (235, 120, 20)
 COLOUR_MISS_LINE = (235, 120, 20)
 COLOUR_WORKSPACE = (120, 150, 200)
 #: The compared solver's pose: translucent amber (RGBA, 0-1).
-COLOUR_GHOST = (0.95, 0.65, 0.2, 0.45)
+COLOUR_GHOST = (0.95, 0.65, 0.2, 0.4)
+#: The ghost's meshes are this much larger than the finger's, along their normals (m).
+GHOST_INFLATE_M = 0.0012
 
 
 def coupled_urdf_path(parameter_set: str) -> Path:
@@ -37,14 +44,26 @@ def coupled_urdf_path(parameter_set: str) -> Path:
     return ASSETS / "coupled_finger" / parameter_set / "coupled_finger.urdf"
 
 
-def load_coupled_urdf(parameter_set: str) -> yourdfpy.URDF:
+def load_coupled_urdf(parameter_set: str, inflate_m: float = 0.0) -> yourdfpy.URDF:
+    """The committed URDF, its visual meshes optionally inflated by ``inflate_m`` (m)."""
     path = coupled_urdf_path(parameter_set)
-    return yourdfpy.URDF.load(
+    urdf = yourdfpy.URDF.load(
         str(path),
         build_scene_graph=True,
         load_meshes=True,
         filename_handler=partial(yourdfpy.filename_handler_magic, dir=str(path.parent)),
     )
+    if inflate_m:
+        for mesh in urdf.scene.geometry.values():
+            mesh.vertices = mesh.vertices + inflate_m * mesh.vertex_normals
+    return urdf
+
+
+@lru_cache(maxsize=4)
+def workspace_points_m(parameter_set: str) -> np.ndarray:
+    """(N, 3) float32 m: fingertip positions reachable within the joint limits (seeded)."""
+    points = sample_workspace(COUPLED_PARAMETER_SETS[parameter_set], n=6000, seed=0)
+    return mm_to_scene(points).astype(np.float32)
 
 
 class CoupledFingerScene:
@@ -61,33 +80,18 @@ class CoupledFingerScene:
         self.server = server
         self.root = root
         self.base_frame = server.scene.add_frame(root, show_axes=False, position=base_position_m)
-        # One URDF per parameter set, loaded once; switching sets toggles their visibility.
+        # One URDF per parameter set, loaded the first time it is chosen; switching sets
+        # toggles their visibility.
         self._urdf_models: dict[str, yourdfpy.URDF] = {}
         self._urdfs: dict[str, ViserUrdf] = {}
         self._urdf_frames: dict[str, viser.FrameHandle] = {}
-        for parameter_set in COUPLED_PARAMETER_SETS:
-            node = f"{root}/finger_{parameter_set}"
-            self._urdf_frames[parameter_set] = server.scene.add_frame(node, show_axes=False)
-            self._urdf_models[parameter_set] = load_coupled_urdf(parameter_set)
-            self._urdfs[parameter_set] = ViserUrdf(
-                server, self._urdf_models[parameter_set], root_node_name=node
-            )
+        self._urdf(view.inputs.parameter_set)  # the others when first chosen
         # The ghost: the other solver's pose when comparing (a translucent copy per set).
+        # The ghost: the other solver's pose when comparing, a translucent copy per set, built
+        # the first time it is shown (most pages never compare: their first load is lighter).
         self._ghost_models: dict[str, yourdfpy.URDF] = {}
         self._ghosts: dict[str, ViserUrdf] = {}
         self._ghost_frames: dict[str, viser.FrameHandle] = {}
-        for parameter_set in COUPLED_PARAMETER_SETS:
-            node = f"{root}/ghost_{parameter_set}"
-            self._ghost_frames[parameter_set] = server.scene.add_frame(
-                node, show_axes=False, visible=False
-            )
-            self._ghost_models[parameter_set] = load_coupled_urdf(parameter_set)
-            self._ghosts[parameter_set] = ViserUrdf(
-                server,
-                self._ghost_models[parameter_set],
-                root_node_name=node,
-                mesh_color_override=COLOUR_GHOST,
-            )
         self._parameter_set = view.inputs.parameter_set
         target_m = mm_to_scene(view.inputs.target_mm)
         self.gizmo = server.scene.add_transform_controls(
@@ -107,20 +111,40 @@ class CoupledFingerScene:
             thickness_units="screen",
             visible=False,
         )
-        self.workspace = server.scene.add_point_cloud(
-            f"{root}/workspace",
-            points=np.zeros((1, 3), dtype=np.float32),
-            colors=COLOUR_WORKSPACE,
-            point_size=0.0015,
-            visible=False,
-        )
-        self._workspace_set: str | None = None
+        self.base_position_m = np.asarray(base_position_m, dtype=float)
         self.show(view)
 
     @property
     def urdf(self) -> yourdfpy.URDF:
         """The yourdfpy model currently drawn (its configuration follows the view)."""
         return self._urdf_models[self._parameter_set]
+
+    def _urdf(self, parameter_set: str) -> ViserUrdf:
+        if parameter_set not in self._urdfs:
+            node = f"{self.root}/finger_{parameter_set}"
+            self._urdf_frames[parameter_set] = self.server.scene.add_frame(node, show_axes=False)
+            self._urdf_models[parameter_set] = load_coupled_urdf(parameter_set)
+            self._urdfs[parameter_set] = ViserUrdf(
+                self.server, self._urdf_models[parameter_set], root_node_name=node
+            )
+        return self._urdfs[parameter_set]
+
+    def _ghost(self, parameter_set: str) -> ViserUrdf:
+        if parameter_set not in self._ghosts:
+            node = f"{self.root}/ghost_{parameter_set}"
+            self._ghost_frames[parameter_set] = self.server.scene.add_frame(
+                node, show_axes=False, visible=False
+            )
+            self._ghost_models[parameter_set] = load_coupled_urdf(
+                parameter_set, inflate_m=GHOST_INFLATE_M
+            )
+            self._ghosts[parameter_set] = ViserUrdf(
+                self.server,
+                self._ghost_models[parameter_set],
+                root_node_name=node,
+                mesh_color_override=COLOUR_GHOST,
+            )
+        return self._ghosts[parameter_set]
 
     @property
     def ghost_urdf(self) -> yourdfpy.URDF:
@@ -129,33 +153,38 @@ class CoupledFingerScene:
 
     @property
     def ghost_visible(self) -> bool:
-        return bool(self._ghost_frames[self._parameter_set].visible)
+        frame = self._ghost_frames.get(self._parameter_set)
+        return frame is not None and bool(frame.visible)
 
     def set_finger_visible(self, visible: bool) -> None:
         """Show or hide the finger (all parameter sets' nodes follow the current one)."""
         self.base_frame.visible = visible
 
-    def set_workspace_visible(self, visible: bool, view: CoupledFingerView) -> None:
-        if visible and self._workspace_set != view.inputs.parameter_set:
-            points = sample_workspace(view.inputs.params, n=6000, seed=0)
-            self.workspace.points = mm_to_scene(points).astype(np.float32)
-            self._workspace_set = view.inputs.parameter_set
-        self.workspace.visible = visible
+    def points_m(self, view: CoupledFingerView, padding_m: float = 0.012) -> np.ndarray:
+        """(N, 3) m in the scene frame: the finger as drawn (every link frame's origin and the
+        fingertip) and its target, padded by ``padding_m`` (for framing the camera)."""
+        urdf = self._urdf_models[view.inputs.parameter_set]
+        points = [urdf.get_transform(link, urdf.base_link)[:3, 3] for link in urdf.link_map]
+        points.append(mm_to_scene(view.inputs.target_mm))
+        points = np.asarray(points, dtype=float) + self.base_position_m
+        corners = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)])
+        return (points[:, None, :] + padding_m * corners[None]).reshape(-1, 3)
 
     def show(self, view: CoupledFingerView) -> None:
         """Push ``view`` to the scene: finger pose, gizmo, marker colour, miss line."""
         result = view.shown
         self._parameter_set = view.inputs.parameter_set
+        urdf = self._urdf(self._parameter_set)
         for parameter_set, frame in self._urdf_frames.items():
             frame.visible = parameter_set == self._parameter_set
         q = np.asarray(result.q, dtype=float)
         # q3 follows q2 through the URDF's mimic joint.
-        self._urdfs[self._parameter_set].update_cfg(q[:3])
+        urdf.update_cfg(q[:3])
         ghost = view.ghost
+        if ghost is not None:
+            self._ghost(self._parameter_set).update_cfg(np.asarray(ghost.q, dtype=float)[:3])
         for parameter_set, frame in self._ghost_frames.items():
             frame.visible = ghost is not None and parameter_set == self._parameter_set
-        if ghost is not None:
-            self._ghosts[self._parameter_set].update_cfg(np.asarray(ghost.q, dtype=float)[:3])
         target_m = mm_to_scene(view.inputs.target_mm)
         if not np.allclose(self.gizmo.position, target_m, atol=1e-9):
             self.gizmo.position = tuple(target_m)
@@ -167,5 +196,3 @@ class CoupledFingerScene:
             tip_m = mm_to_scene(forward_kinematics(q, view.inputs.params))
             self.miss_line.points = np.stack([tip_m, target_m])[None].astype(np.float32)
             self.miss_line.visible = True
-        if self.workspace.visible:
-            self.set_workspace_visible(True, view)

@@ -1,10 +1,16 @@
 """Scene nodes of one spatial (Hamon) finger: link meshes, contact patches, forces, overlays.
 
-Everything of a finger lives under its root node, whose frame is the finger's base frame B
-(:mod:`kinematics.spherical_finger`: origin at the sphere centre C, finger along +z at home).
-The hand scene places that root on the palm. Link nodes are created once per design, and a
-pose change only moves them (``position`` / ``wxyz`` from the link frames) and recolours the
-four phalanx links and patches by the sign of their contact force.
+Everything of a finger lives under its root node, a group in the palm frame H
+(:mod:`kinematics.hand`). Link nodes are created once per design, with their meshes in their own
+link frames, and a pose change only moves them (``position`` / ``wxyz`` from the link frames
+T_H_link of :func:`kinematics.hand.hand_pose`) and recolours the
+four phalanx links and patches by the sign of their contact force, or by the pose's status
+(:mod:`app.colours`) when it is not a valid grasp.
+
+What a display toggle hides hangs under one group frame per finger (:data:`TOGGLE_GROUPS`:
+``transmission``, ``overlay``, ``arrows``, ``labels``, ``names``), so that a person's toggle is
+one client-scoped frame of the same name that shadows the shared group for that person only
+(:mod:`app.session`).
 """
 
 from __future__ import annotations
@@ -13,20 +19,22 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
+from kinematics.hand import HandPose
 from kinematics.spherical_finger import (
     LINK_NAMES,
     POINT_NAMES,
     ContactForces,
-    FingerGeometry,
     SphericalFingerParams,
     finger_geometry,
     home_configuration,
 )
 
 from .colours import (
+    COLOUR_INTERFERENCE,
     COLOUR_PALM,
     COLOUR_STRUCTURE,
     COLOUR_TRANSMISSION,
+    COLOUR_UNDEFINED,
     RGB,
     force_colours,
 )
@@ -41,9 +49,24 @@ _ARC_SAMPLES = 16
 _SPHERICAL_JOINTS = ("O2", "O3", "O4", "O5")
 _ARCS = (("O2", "O3"), ("O3", "O4"), ("O4", "O5"), ("O5", "O2"))
 
+#: The display toggles: the group frame each hides, and whether the shared scene shows it.
+TOGGLE_GROUPS: dict[str, tuple[str, bool]] = {
+    "show_transmission": ("transmission", True),
+    "show_spherical": ("overlay", True),
+    "show_arrows": ("arrows", True),
+    "show_labels": ("labels", False),
+    "show_names": ("names", True),
+}
+
 
 def _index(name: str) -> int:
     return POINT_NAMES.index(name)
+
+
+_C = _index("C")
+_JOINTS = [_index(name) for name in _SPHERICAL_JOINTS]
+_ARC_FROM = [_index(a) for a, _ in _ARCS]
+_ARC_TO = [_index(b) for _, b in _ARCS]
 
 
 def spherical_overlay_segments(points_mm: np.ndarray) -> np.ndarray:
@@ -55,21 +78,22 @@ def spherical_overlay_segments(points_mm: np.ndarray) -> np.ndarray:
     Returns:
         ``(4 + 4 * _ARC_SAMPLES, 2, 3)`` mm.
     """
-    c = points_mm[_index("C")]
-    segments = []
-    for name in _SPHERICAL_JOINTS:
-        segments.append([c, c + AXIS_EXTENT * (points_mm[_index(name)] - c)])
-    for a, b in _ARCS:
-        u, v = points_mm[_index(a)] - c, points_mm[_index(b)] - c
-        radius = float(np.linalg.norm(u))
-        angle = float(np.arccos(np.clip(u @ v / (radius * np.linalg.norm(v)), -1.0, 1.0)))
-        w = v - (u @ v) / (radius * radius) * u
-        w_norm = float(np.linalg.norm(w))
-        w = w / w_norm * radius if w_norm > 1e-12 else w
-        t = np.linspace(0.0, angle, _ARC_SAMPLES + 1)[:, None]
-        arc = c + np.cos(t) * u + np.sin(t) * w
-        segments.extend(np.stack([arc[:-1], arc[1:]], axis=1))
-    return np.asarray(segments, dtype=float)
+    c = points_mm[_C]
+    axes = points_mm[_JOINTS] - c  # (4, 3)
+    axis_segments = np.stack([np.broadcast_to(c, axes.shape), c + AXIS_EXTENT * axes], axis=1)
+    u = points_mm[_ARC_FROM] - c  # (4, 3): the four arcs at once
+    v = points_mm[_ARC_TO] - c
+    radius = np.linalg.norm(u, axis=1)
+    uv = np.einsum("ij,ij->i", u, v)
+    angle = np.arccos(np.clip(uv / (radius * np.linalg.norm(v, axis=1)), -1.0, 1.0))
+    w = v - (uv / radius**2)[:, None] * u
+    w_norm = np.linalg.norm(w, axis=1)
+    w = np.where((w_norm > 1e-12)[:, None], w / np.maximum(w_norm, 1e-300)[:, None], 0.0)
+    w = w * radius[:, None]
+    t = np.linspace(0.0, 1.0, _ARC_SAMPLES + 1)[None, :, None] * angle[:, None, None]
+    arcs = c + np.cos(t) * u[:, None, :] + np.sin(t) * w[:, None, :]  # (4, S + 1, 3)
+    arc_segments = np.stack([arcs[:, :-1], arcs[:, 1:]], axis=2).reshape(-1, 2, 3)
+    return np.concatenate([axis_segments, arc_segments], axis=0)
 
 
 def _link_colour(link: str) -> RGB:
@@ -86,15 +110,21 @@ class SpatialFingerNodes:
     def __init__(self, server: viser.ViserServer, root: str, params: SphericalFingerParams):
         self.server = server
         self.root = root
-        self.frame = server.scene.add_frame(root, show_axes=False)
+        scene = server.scene
+        self.frame = scene.add_frame(root, show_axes=False)
+        self.groups = {
+            group: scene.add_frame(f"{root}/{group}", show_axes=False, visible=shown)
+            for group, shown in TOGGLE_GROUPS.values()
+        }
         self.links: dict[str, viser.MeshHandle] = {}
         self._colours: dict[str, RGB] = {}
-        self._transmission_visible = True
         self._patch_colours: list[RGB] = []
+        self._poses: dict[str, tuple] = {}
         home = finger_geometry(home_configuration(params), params)
         for link, mesh in link_meshes(home).items():
-            self.links[link] = server.scene.add_mesh_simple(
-                f"{root}/links/{link}",
+            parent = "transmission" if link in TRANSMISSION_LINKS else "links"
+            self.links[link] = scene.add_mesh_simple(
+                f"{root}/{parent}/{link}",
                 vertices=mm_to_scene(mesh.vertices).astype(np.float32),
                 faces=np.asarray(mesh.faces, dtype=np.uint32),
                 color=_link_colour(link),
@@ -102,20 +132,26 @@ class SpatialFingerNodes:
                 receive_shadow=False,
             )
             self._colours[link] = _link_colour(link)
+        # Each contact patch hangs under its phalanx at S_i's place in that link's frame (fixed:
+        # S_i lies on its link), so a pose change moves it with the link, at no cost.
         patch = patch_mesh()
-        self.patches = [
-            server.scene.add_mesh_simple(
-                f"{root}/patch_{k + 1}",
-                vertices=mm_to_scene(patch.vertices).astype(np.float32),
-                faces=np.asarray(patch.faces, dtype=np.uint32),
-                color=COLOUR_STRUCTURE,
-                cast_shadow=False,
-                receive_shadow=False,
+        self.patches = []
+        for link, k in FORCE_LINKS.items():
+            frame = home.link_frames[LINK_NAMES.index(link)]
+            local = np.linalg.solve(frame, np.append(home.contact_points[k], 1.0))[:3]
+            self.patches.append(
+                scene.add_mesh_simple(
+                    f"{root}/links/{link}/patch",
+                    vertices=mm_to_scene(patch.vertices).astype(np.float32),
+                    faces=np.asarray(patch.faces, dtype=np.uint32),
+                    color=COLOUR_STRUCTURE,
+                    cast_shadow=False,
+                    receive_shadow=False,
+                    position=tuple(mm_to_scene(local)),
+                )
             )
-            for k in range(4)
-        ]
-        self.arrows = server.scene.add_arrows(
-            f"{root}/forces",
+        self.arrows = scene.add_arrows(
+            f"{root}/arrows/forces",
             points=np.zeros((4, 2, 3), dtype=np.float32),
             colors=np.tile(np.array(COLOUR_STRUCTURE, dtype=np.uint8), (4, 1)),
             shaft_radius=0.0012,
@@ -123,13 +159,16 @@ class SpatialFingerNodes:
             head_length=0.006,
         )
         self.labels = [
-            server.scene.add_label(
-                f"{root}/label_{k + 1}", f"f{k + 1}", font_screen_scale=0.7, anchor="bottom-left"
+            scene.add_label(
+                f"{root}/labels/label_{k + 1}",
+                f"f{k + 1}",
+                font_screen_scale=0.7,
+                anchor="bottom-left",
             )
             for k in range(4)
         ]
-        self.spherical = server.scene.add_line_segments(
-            f"{root}/spherical",
+        self.spherical = scene.add_line_segments(
+            f"{root}/overlay/spherical",
             points=mm_to_scene(spherical_overlay_segments(home.points)).astype(np.float32),
             colors=np.array((120, 60, 170), dtype=np.uint8),
             thickness=2.0,
@@ -137,12 +176,17 @@ class SpatialFingerNodes:
         )
 
     def rebuild(self, params: SphericalFingerParams) -> None:
-        """A new design: regenerate every link's vertices (same nodes, updated in place)."""
+        """A new design: regenerate every link's vertices and place the patches again (same
+        nodes, updated in place)."""
         home = finger_geometry(home_configuration(params), params)
         for link, mesh in link_meshes(home).items():
             handle = self.links[link]
             handle.vertices = mm_to_scene(mesh.vertices).astype(np.float32)
             handle.faces = np.asarray(mesh.faces, dtype=np.uint32)
+        for (link, k), patch in zip(FORCE_LINKS.items(), self.patches, strict=True):
+            frame = home.link_frames[LINK_NAMES.index(link)]
+            local = np.linalg.solve(frame, np.append(home.contact_points[k], 1.0))[:3]
+            patch.position = tuple(mm_to_scene(local))
 
     def _set_colour(self, link: str, colour: RGB) -> None:
         if self._colours.get(link) != colour:
@@ -154,22 +198,36 @@ class SpatialFingerNodes:
 
     def show(
         self,
-        geometry: FingerGeometry,
+        geometry: HandPose,
         forces: ContactForces,
         *,
-        show_transmission: bool,
-        show_spherical: bool,
-        show_arrows: bool,
-        show_labels: bool,
+        status: str = "ok",
+        colliding: tuple[str, ...] = (),
+        overlay: bool = True,
+        arrows: bool = True,
+        labels: bool = False,
     ) -> list[RGB]:
-        """Pose the links of one finger (batch shape ()) and colour them; return f1..f4's colours.
+        """Pose the links of one finger and colour them; return f1..f4's colours.
+
+        ``geometry`` is one finger's slice of a :class:`kinematics.hand.HandPose` (link frames,
+        points, contacts in the palm frame) and ``forces`` of its :class:`ContactForces`.
+
+        ``status`` is the pose's status (:attr:`app.hand_state.HandView.statuses`); unless "ok"
+        the phalanges take its colour instead of the forces' (interference: the links named in
+        ``colliding`` are magenta, the other phalanges grey). ``overlay``, ``arrows``,
+        ``labels``: whether anyone shows them (their nodes are updated only then).
 
         Where the pose cannot be assembled the geometry's numbers are finite but meaningless:
         the links are left where they are and only the colours (grey) change.
         """
-        ok_geometry = bool(geometry.ok)
-        ok_forces = bool(forces.ok)
-        colours = force_colours(forces.f, ok_forces, forces.f10)
+        ok_geometry = str(geometry.status) == "ok"
+        ok_forces = bool(forces.ok) and status == "ok"
+        colours = force_colours(forces.f, bool(forces.ok), forces.f10, status)
+        if status == "interference" and colliding:
+            colours = [
+                COLOUR_INTERFERENCE if link in colliding else COLOUR_UNDEFINED
+                for link in FORCE_LINKS
+            ]
         if ok_geometry:
             frames = geometry.link_frames
             wxyz = vtf.SO3.from_matrix(frames[:, :3, :3]).wxyz
@@ -178,47 +236,44 @@ class SpatialFingerNodes:
                 handle = self.links.get(link)
                 if handle is None:
                     continue
+                pose = (tuple(positions[index]), tuple(wxyz[index]))
+                if self._poses.get(link) == pose:
+                    continue  # unchanged (e.g. the palm link, or links before theta7)
                 handle.position = positions[index]
                 handle.wxyz = wxyz[index]
-            contacts = mm_to_scene(geometry.contact_points)
-            for k, patch in enumerate(self.patches):
-                patch.position = contacts[k]
-            if show_spherical:
+                self._poses[link] = pose
+            if overlay:
                 self.spherical.points = mm_to_scene(
                     spherical_overlay_segments(geometry.points)
                 ).astype(np.float32)
-        if ok_geometry and show_arrows:
+        if ok_geometry and arrows:
             f = np.asarray(forces.f, dtype=float)
             largest = float(np.max(np.abs(f))) if ok_forces else 0.0
             scale = ARROW_MAX_MM / largest if largest > 0.0 else 0.0
             starts = geometry.contact_points
             ends = starts + (scale * f)[:, None] * geometry.contact_directions
             self.arrows.points = mm_to_scene(np.stack([starts, ends], axis=1)).astype(np.float32)
-        if ok_geometry and show_labels:
+        if ok_geometry and labels:
             contacts = mm_to_scene(geometry.contact_points)
             for k, label in enumerate(self.labels):
                 label.position = contacts[k]
         for link, k in FORCE_LINKS.items():
             self._set_colour(link, colours[k])
+        for link in self.links:
+            if link in FORCE_LINKS:
+                continue
+            hit = status == "interference" and link in colliding
+            self._set_colour(link, COLOUR_INTERFERENCE if hit else _link_colour(link))
         if colours != self._patch_colours:
             for k, patch in enumerate(self.patches):
                 patch.color = colours[k]
             self.arrows.colors = np.array(colours, dtype=np.uint8)
             self._patch_colours = colours
-        if show_labels:
+        if labels:
             for k, label in enumerate(self.labels):
                 value = float(forces.f[k])
-                label.text = f"f{k + 1} = {value:+.4f} N" if ok_forces else f"f{k + 1}: undefined"
-        transmission = show_transmission
-        if transmission != self._transmission_visible:
-            for link in TRANSMISSION_LINKS:
-                if link in self.links:
-                    self.links[link].visible = transmission
-            self._transmission_visible = transmission
-        self.spherical.visible = show_spherical
-        self.arrows.visible = show_arrows and ok_forces and ok_geometry
-        for label in self.labels:
-            label.visible = show_labels
+                label.text = f"f{k + 1} = {value:+.4f} N" if ok_forces else f"f{k + 1}: —"
+        self.arrows.visible = ok_forces and ok_geometry
         return colours
 
     def colour_of(self, link: str) -> RGB:
