@@ -109,10 +109,11 @@ def as_vec(array: np.ndarray) -> Vec:
 
 def as_array(vec: Vec, shape: tuple[int, ...] | None = None) -> np.ndarray:
     """Component tuple -> (..., 3) array (broadcast to ``shape`` + (3,) when given)."""
-    parts = np.broadcast_arrays(*(np.asarray(c) for c in vec))
-    if shape is not None:
-        parts = [np.broadcast_to(c, shape) for c in parts]
-    return np.stack(parts, axis=-1)
+    if shape is None:
+        shape = np.broadcast_shapes(*(np.shape(c) for c in vec))
+    out = np.empty((*shape, 3), dtype=np.result_type(*vec))
+    out[..., 0], out[..., 1], out[..., 2] = vec
+    return out
 
 
 def solve_closure(a: Any, b: Any, k: Any, sigma: float, m: SimpleNamespace) -> tuple[Any, ...]:

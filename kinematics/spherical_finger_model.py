@@ -183,7 +183,8 @@ def _apply_rules(shape: tuple[int, ...], rules, status=None, reason=None):
 
 
 def _split_q(q: object) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
-    q = as_float_array("q", q, (4,))
+    """``q`` validated, as a copy (the results keep it read-only: never the caller's array)."""
+    q = np.array(as_float_array("q", q, (4,)))
     return q, (q[..., 0], q[..., 1], q[..., 2], q[..., 3])
 
 
@@ -550,8 +551,8 @@ class FingerModel:
 
         One vectorised evaluation over the grid (the 4R only over theta2s)."""
         f10 = as_finite_scalar("f10", f10)
-        t2 = as_float_array("theta2s", theta2s, ())
-        t6 = as_float_array("theta6s", theta6s, ())
+        t2 = np.array(as_float_array("theta2s", theta2s, ()))  # copies: kept read-only below
+        t6 = np.array(as_float_array("theta6s", theta6s, ()))
         for name, grid in (("theta2s", t2), ("theta6s", t6)):
             if grid.ndim != 1:
                 raise ValueError(f"{name} must be 1-D; got shape {grid.shape}")
@@ -677,11 +678,16 @@ def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
     )  # fmt: skip
     arr = loops.as_array
 
-    def base(vec: Vec) -> np.ndarray:
-        return arr(loops.to_base(vec, k, th1, NUMPY), shape)
+    delta = th1 - k.theta1_home
+    cd, sd = np.cos(delta), np.sin(delta)
+    px, py, pz = k.p1
+
+    def base(vec: Vec) -> np.ndarray:  # F -> B: turn by theta1 - home about the O1 axis
+        rx, rz = vec[0] - px, vec[2] - pz
+        return arr((cd * rx + sd * rz + px, vec[1], -sd * rx + cd * rz + pz), shape)
 
     def base_direction(vec: Vec) -> np.ndarray:
-        return arr(loops.direction_to_base(vec, k, th1, NUMPY), shape)
+        return arr((cd * vec[0] + sd * vec[2], vec[1], -sd * vec[0] + cd * vec[2]), shape)
 
     zero = (0.0, 0.0, 0.0)
     o2 = loops.scale(k.radius, k.u2)

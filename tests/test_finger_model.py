@@ -127,7 +127,7 @@ def test_the_five_bar_and_the_actuator_close_on_their_own() -> None:
     np.testing.assert_allclose(_angle(p3 - p1, p9 - p1), P.lever_angle, atol=1e-12)
     p11 = _vec(chain.p11_f)
     np.testing.assert_allclose(np.linalg.norm(p11 - p1, axis=-1), P.c0, atol=1e-12)
-    np.testing.assert_allclose(_vec(chain.d0), np.linalg.norm(p9 - p11, axis=-1), atol=1e-12)
+    np.testing.assert_allclose(chain.d0, np.linalg.norm(p9 - p11, axis=-1), atol=1e-12)
 
 
 def test_the_theta1_theta2_part_is_the_chain_s() -> None:
@@ -399,3 +399,14 @@ def test_point_motion_matches_the_geometry_and_central_differences(seed: int) ->
         assert str(batch.status[i]) == str(one.status)
     with pytest.raises(ValueError, match="names must be among"):
         model.point_motion(HOME, ("Q9",))
+
+
+def test_the_caller_s_arrays_stay_writable() -> None:
+    """Results are read-only, but never by freezing the caller's own arrays."""
+    q = np.array(HOME)
+    t2, t6 = np.linspace(-2.5, -1.0, 3), np.linspace(2.0, 3.0, 3)
+    finger_geometry(q)
+    contact_forces(q)
+    finger_model(P).point_motion(q, ("O7",))
+    stability_map(t2, t6)
+    assert q.flags.writeable and t2.flags.writeable and t6.flags.writeable
