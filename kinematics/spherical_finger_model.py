@@ -680,7 +680,7 @@ def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
 
     delta = th1 - k.theta1_home
     cd, sd = np.cos(delta), np.sin(delta)
-    px, py, pz = k.p1
+    px, _, pz = k.p1
 
     def base(vec: Vec) -> np.ndarray:  # F -> B: turn by theta1 - home about the O1 axis
         rx, rz = vec[0] - px, vec[2] - pz
