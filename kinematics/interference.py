@@ -529,7 +529,7 @@ def _read_only(array: np.ndarray) -> np.ndarray:
     return array
 
 
-_EVALUABLE = (Status.OK.value, Status.SINGULAR.value)
+_EVALUABLE = (Status.OK.value, Status.SINGULAR.value, Status.NEAR_SINGULAR.value)
 
 
 def _evaluate(

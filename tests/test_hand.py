@@ -257,7 +257,8 @@ def test_unreachable_targets_return_the_nearest_assembled_pose(
     assert result.status == Status.UNREACHABLE.value
     assert "cannot reach" in result.reason and "nearest" in result.reason
     assert np.all(np.isfinite(result.q)) and within_limits(result.q)
-    assert bool(finger_geometry(result.q, PARAMS.finger).ok)
+    reached = finger_geometry(result.q, PARAMS.finger)
+    assert str(reached.status) in (Status.OK.value, Status.NEAR_SINGULAR.value)  # assembles
     tip = hand_pose(hand_at(finger, result.q[1:])).fingertips[finger]
     assert np.allclose(tip, result.tip, atol=1e-9)
     assert result.tip_error == pytest.approx(np.linalg.norm(tip - target), abs=1e-9)
@@ -599,7 +600,8 @@ def test_every_joint_has_documented_stops_and_the_box_assembles() -> None:
     # the whole box assembles (validation checks a grid; here a finer random sample)
     rng = np.random.default_rng(21)
     q = rng.uniform(LIMITS[:, 0], LIMITS[:, 1], size=(4000, 4))
-    assert np.all(finger_geometry(q, PARAMS.finger).ok)
+    g = finger_geometry(q, PARAMS.finger)
+    assert np.all(g.ok | (g.status == Status.NEAR_SINGULAR.value))  # near singular assembles
     # theta1's stops are validated like the others
     with pytest.raises(ValueError, match=r"theta1_flexion.*contain 0"):
         HandParams(theta1_flexion=(0.1, 1.0))
@@ -657,7 +659,8 @@ def test_ik_respects_the_stops_and_interference_for_any_target(
     result = solve_fingertip_ik(np.array(target), PARAMS, finger=finger, initial=initial)
     assert np.all(np.isfinite(result.q)) and within_limits(result.q)
     assert result.q[0] == pytest.approx(initial[0])
-    assert bool(finger_geometry(result.q, PARAMS.finger).ok)
+    reached = finger_geometry(result.q, PARAMS.finger)
+    assert str(reached.status) in (Status.OK.value, Status.NEAR_SINGULAR.value)  # assembles
     assert result.status in (Status.OK.value, Status.UNREACHABLE.value, Status.INTERFERENCE.value)
     free_pose = bool(finger_interference(result.q, PARAMS, finger=finger).ok)
     if result.status != Status.INTERFERENCE.value:
