@@ -26,7 +26,8 @@ Joint angles (positive = the finger closes, as the paper says below Eq 4):
   sign). The working (parallelogram) mode spans the open interval (-pi, 0); 0 and -pi are the
   4R's mode-change points.
 * ``theta6``: the intermediate phalanx turns about the coupler's O3->O4 axis, Rot_y(theta6) of
-  Eq (11); home +135.968 deg (Eq 3's sign corrected, see :func:`home_configuration`).
+  Eq (11); home +135.968 deg (Eq 3 prints -135.968 deg, the other sense: a convention
+  difference, see :func:`home_configuration`).
 * ``theta7``: the distal phalanx about the parallel O7 axis; home pi - delta7 = 90 deg (Eq 4).
   theta7 is the angle between O7->O6 and O7->P8, so the distal phalanx turns by
   theta7 + delta7 - pi relative to the intermediate one (Eqs 12 and 15 print Rot_y(theta7):
