@@ -1,4 +1,7 @@
-"""The core stays pure: kinematics/ imports numpy and the standard library, never a GUI."""
+"""The core stays pure: kinematics/ imports numpy, scipy and the standard library, never a GUI.
+
+trimesh is allowed in one place only, lazily: ``MeshObject.from_file`` in ``grasp.py`` reads
+mesh files with it (as ``figures.py`` alone imports matplotlib, lazily, to write figures)."""
 
 from __future__ import annotations
 
@@ -12,7 +15,10 @@ import pytest
 KINEMATICS = Path(__file__).resolve().parent.parent / "kinematics"
 
 #: Imports the core may never make (anywhere in kinematics/, at any depth of a function).
-FORBIDDEN = ("viser", "app", "trimesh", "yourdfpy", "scipy", "websockets")
+FORBIDDEN = ("viser", "app", "yourdfpy", "websockets")
+#: Packages the core may import only lazily, in one named function: top-level package ->
+#: {module file: function name}. Importing the core must not load them.
+LAZY_ONLY = {"trimesh": {"grasp.py": "from_file"}, "matplotlib": {"figures.py": None}}
 #: The one module allowed to use matplotlib (lazily, for writing figure files).
 MATPLOTLIB_ALLOWED = {"figures.py"}
 
@@ -28,13 +34,51 @@ def _imported_modules(path: Path) -> list[tuple[int, str]]:
     return found
 
 
+def _imports_by_function(path: Path) -> list[tuple[int, str, str | None]]:
+    """(line, module, name of the innermost enclosing function or None) of every import."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found: list[tuple[int, str, str | None]] = []
+
+    def visit(node: ast.AST, function: str | None) -> None:
+        for child in ast.iter_child_nodes(node):
+            inner = (
+                child.name
+                if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef))
+                else function
+            )
+            if isinstance(child, ast.Import):
+                found.extend((child.lineno, alias.name, function) for alias in child.names)
+            elif isinstance(child, ast.ImportFrom) and child.level == 0 and child.module:
+                found.append((child.lineno, child.module, function))
+            visit(child, inner)
+
+    visit(tree, None)
+    return found
+
+
 @pytest.mark.parametrize("path", sorted(KINEMATICS.rglob("*.py")), ids=lambda p: p.name)
 def test_kinematics_module_imports_no_gui(path: Path) -> None:
-    for line, module in _imported_modules(path):
+    for line, module, function in _imports_by_function(path):
         top = module.split(".")[0]
         assert top not in FORBIDDEN, f"{path.name}:{line} imports {module}"
         if top == "matplotlib":
             assert path.name in MATPLOTLIB_ALLOWED, f"{path.name}:{line} imports matplotlib"
+        if top in LAZY_ONLY:
+            allowed = LAZY_ONLY[top]
+            assert path.name in allowed, f"{path.name}:{line} imports {module}"
+            wanted = allowed[path.name]
+            assert function is not None and (wanted is None or function == wanted), (
+                f"{path.name}:{line} imports {module} outside "
+                f"{wanted or 'a function'} (it must be imported lazily there)"
+            )
+
+
+def test_the_lazy_import_rule_catches_a_top_level_trimesh_import(tmp_path: Path) -> None:
+    """The rule above fails for trimesh imported at module level or in another function."""
+    probe = tmp_path / "grasp.py"
+    probe.write_text("import trimesh\n\ndef f():\n    import trimesh\n")
+    imports = _imports_by_function(probe)
+    assert imports == [(1, "trimesh", None), (4, "trimesh", "f")]
 
 
 def test_importing_the_core_loads_no_gui_package() -> None:
@@ -46,7 +90,7 @@ def test_importing_the_core_loads_no_gui_package() -> None:
         "import importlib, sys\n"
         f"for name in {modules!r}:\n"
         "    importlib.import_module(name)\n"
-        f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r}]\n"
+        f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN + tuple(LAZY_ONLY)!r}]\n"
         "print(','.join(sorted(bad)))\n"
     )
     out = subprocess.run(
