@@ -2615,15 +2615,16 @@ def _hand_result(fingers, obj, hand, mu) -> HandGrasp:
     check = pose_interference(hand_pose(postures, hand), hand)
     bad = np.flatnonzero(np.asarray(check.interferes))
     frame = int(bad[0]) if bad.size else -1
+    final_interferes = bool(np.asarray(check.interferes)[-1])
     statuses = [c.status for c in fingers]
     if Status.NOT_CONVERGED in statuses:
         status = Status.NOT_CONVERGED
         reason = "; ".join(c.reason for c in fingers if c.status == Status.NOT_CONVERGED)
-    elif frame == T - 1 or Status.INTERFERENCE in statuses:
+    elif final_interferes or Status.INTERFERENCE in statuses:
         status = Status.INTERFERENCE
         parts = [c.reason for c in fingers if c.status == Status.INTERFERENCE]
-        if frame == T - 1:
-            parts.insert(0, f"the final posture interferes: {check.reason[frame]}")
+        if final_interferes:
+            parts.insert(0, f"the final posture interferes: {check.reason[T - 1]}")
         reason = "; ".join(parts)
     elif all(s == Status.UNREACHABLE for s in statuses):
         status = Status.UNREACHABLE
@@ -2637,7 +2638,7 @@ def _hand_result(fingers, obj, hand, mu) -> HandGrasp:
         f"wrench on the object {np.round(wrench[:3], 4).tolist()} N, "
         f"{np.round(wrench[3:], 3).tolist()} N mm"
     )
-    if frame >= 0 and frame != T - 1:
+    if frame >= 0:
         summary += f"; the fingers interfere from frame {frame} ({check.reason[frame]})"
     reason = summary if not reason else reason + "; " + summary
     return HandGrasp(
@@ -2786,3 +2787,103 @@ def contact_equilibrium(
         forces=_read_only(forces), residual=_read_only(residual),
         relative_residual=float(np.abs(residual).max() / scale), gradients=_read_only(gradients),
     )  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# Grasp cases the app offers (chosen by analysis: kinematics/README.md, "Grasp cases")
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class GraspCase:
+    """An object, the hand's pre-shape and the actuator force of one documented grasp.
+
+    Attributes:
+        name: "cylinder", "sphere" or "ejection".   obj: the object (palm frame).
+        start: the grasp preset the fingers close from (:data:`kinematics.hand.GRASP_NAMES`).
+        f10: N, the stall force of each finger's actuator.
+        description: what happens, in words (the numbers are in the README).
+        order: per finger, the links in the order they first touch (the documented result).
+        ejections: per finger, the links ejected (contact lost while the actuator pulls).
+        held: whether the grasp holds (Ferrari-Canny epsilon > 0 with mu = 0.5).
+    """
+
+    name: str
+    obj: Any
+    start: str
+    f10: float
+    description: str
+    order: tuple[tuple[str, ...], ...]
+    ejections: tuple[tuple[str, ...], ...]
+    held: bool
+
+    def close(self, **overrides: Any) -> HandGrasp:
+        """:func:`close_hand` on this case (keyword arguments override its settings)."""
+        settings = {"start": self.start, "f10": self.f10, **overrides}
+        return close_hand(self.obj, **settings)
+
+
+#: The documented cases: each chosen from a scan of placements (README, "Grasp cases") as one
+#: whose outcome is clear and free of interference between the fingers at every frame.
+GRASP_CASES: Mapping[str, GraspCase] = MappingProxyType({
+    "cylinder": GraspCase(
+        name="cylinder",
+        obj=Cylinder(centre=(-17.0, 0.0, 95.0), axis=(0.0, 1.0, 0.0), radius=7.0, half_length=70.0),
+        start="cylindrical",
+        f10=1.0,
+        description=(
+            "A 14 mm rod lying across the palm (along y) in the slot between finger 1 and "
+            "fingers 2, 3, at the height of the intermediate phalanges: finger 1 presses it "
+            "with its intermediate phalanx, fingers 2 and 3 wrap it with their intermediate "
+            "and then their distal phalanges; held."
+        ),
+        order=(("intermediate",), ("intermediate", "distal"), ("intermediate", "distal")),
+        ejections=((), (), ()),
+        held=True,
+    ),
+    "sphere": GraspCase(
+        name="sphere",
+        obj=Sphere(centre=(0.0, 0.0, 70.0), radius=19.0),
+        start="spherical",
+        f10=0.2,
+        description=(
+            "A 38 mm ball on the palm's axis, where the three finger planes of the spherical "
+            "preset meet: each finger touches it with its intermediate phalanx; fingers 2 and 3 "
+            "turn their planes (the spherical mechanism yields to the frictionless contact) "
+            "until a crank touches too; held. With f10 above 0.25 N fingers 2 and 3 wrap "
+            "further and their distal phalanges cross above the ball (interference)."
+        ),
+        order=(("intermediate",), ("intermediate", "crank_2"), ("intermediate", "crank_1")),
+        ejections=((), (), ()),
+        held=True,
+    ),
+    "ejection": GraspCase(
+        name="ejection",
+        obj=Cylinder(
+            centre=(-17.0, 0.0, 100.0), axis=(0.0, 1.0, 0.0), radius=7.0, half_length=70.0
+        ),
+        start="cylindrical",
+        f10=1.0,
+        description=(
+            "The rod 5 mm higher, level with the joints O7: finger 1 touches it with its "
+            "intermediate phalanx, then its distal phalanx closes on the rod and pushes the "
+            "intermediate one off it while the actuator pulls (the paper's f3 < 0: the "
+            "intermediate phalanx is ejected); fingers 2 and 3 hold it with their distal "
+            "phalanges."
+        ),
+        order=(("intermediate", "distal"), ("distal",), ("distal",)),
+        ejections=(("intermediate",), (), ()),
+        held=True,
+    ),
+})  # fmt: skip
+
+
+def grasp_case(name: str) -> GraspCase:
+    """One of :data:`GRASP_CASES` by name.
+
+    Raises:
+        ValueError: an unknown name.
+    """
+    if name not in GRASP_CASES:
+        raise ValueError(f"name must be one of {tuple(GRASP_CASES)}; got {name!r}")
+    return GRASP_CASES[name]
