@@ -982,18 +982,22 @@ def _contact_capsules() -> tuple[tuple[str, str, float], ...]:
 _CAPSULES = _contact_capsules()
 #: The points the closing reads from the model: the capsules' ends, P9 and P11 (for d0).
 _NAMES: tuple[str, ...] = tuple(
-    dict.fromkeys([n for c in _CAPSULES for n in c[:2]] + ["P9", "P11", "C"])
-)
+    dict.fromkeys([n for c in _CAPSULES for n in c[:2]] + ["P9", "C", "P11"])
+)  # P11 last: the points before it turn with theta1 (a slice, not an index array)
 _SEG_A = np.array([_NAMES.index(c[0]) for c in _CAPSULES])
 _SEG_B = np.array([_NAMES.index(c[1]) for c in _CAPSULES])
 _RADII = np.array([c[2] for c in _CAPSULES])
 _END_POINTS = np.array(sorted(set(_SEG_A.tolist()) | set(_SEG_B.tolist())))
 _P9, _P11 = _NAMES.index("P9"), _NAMES.index("P11")
+#: the points asked of the model (C and P11 follow from theta1 and the palm)
+_MODEL_NAMES: tuple[str, ...] = tuple(n for n in _NAMES if n not in ("C", "P11"))
+_FROM_MODEL = np.array([_NAMES.index(n) for n in _MODEL_NAMES])
 _C, _O3, _O4, _O6, _O7, _TIP = (_NAMES.index(n) for n in ("C", "O3", "O4", "O6", "O7", "tip"))
 #: the named points that ride on the spherical 4R's coupler (theta2 turns them about C): the
 #: cranks' far ends O3, O4 and the phalanges; O2, O5 (and C) are fixed on the proximal link.
 _ON_COUPLER = np.array([_O3, _O4, _O6, _O7, _TIP])
-_MOVING = np.array([i for i in range(len(_NAMES)) if i != _P11])
+assert _P11 == len(_NAMES) - 1
+_MOVING = slice(0, _P11)
 #: sites in order (link 0 start, end, interior, link 1 start, ...): point index of the ends
 _SITE_LINK = np.repeat(np.arange(_LINK_COUNT), _SITES)
 _SITE_KIND = np.tile(np.arange(_SITES), _LINK_COUNT)
@@ -1030,6 +1034,7 @@ class _Evaluation:
     obj: Any = None
     _site_hessians: dict = field(default_factory=dict)
     _point_hessians: np.ndarray | None = None
+    _d0_exact: np.ndarray | None = None
 
     def point_hessians(self) -> np.ndarray:
         """``(n, 3, 4, 4)`` second derivatives of the named points, from the mechanism's
@@ -1121,7 +1126,10 @@ class _FingerFrame:
         self.limits = hand.joint_limits
         self._axis = axis
         self._theta1_home = float(self.model.home[0])
-        self._rates: list[tuple[float, np.ndarray]] = []  # (theta2, w in the theta1-home frame)
+        self._omegas: dict[float, np.ndarray] = {}  # theta2 -> w in the theta1-home frame
+        home_points = self.model.point_motion(self.model.home, ("P11", "C")).points
+        self._p11 = self.rotation @ home_points[0] + self.origin
+        self._c_home = self.rotation @ home_points[1] + self.origin
         self._cache: dict[tuple[float, float, float], tuple] = {}
         self.evaluations = 0  # point_motion calls (for the benchmark)
 
@@ -1129,10 +1137,18 @@ class _FingerFrame:
         key = (float(q[1]), float(q[2]), float(q[3]))
         base = self._cache.get(key)
         if base is None:
-            motion = self.model.point_motion(q, _NAMES)
+            motion = self.model.point_motion(q, _MODEL_NAMES)
             self.evaluations += 1
-            points = np.asarray(motion.points) @ self.rotation.T + self.origin
-            jac = np.matmul(self.rotation, np.asarray(motion.jacobians))
+            points = np.empty((len(_NAMES), 3))
+            jac = np.zeros((len(_NAMES), 3, 4))
+            points[_FROM_MODEL] = np.asarray(motion.points) @ self.rotation.T + self.origin
+            jac[_FROM_MODEL] = np.matmul(self.rotation, np.asarray(motion.jacobians))
+            # P11 is fixed on the palm; C (the sphere's centre, on the proximal link) turns about
+            # the O1 axis with theta1 alone, from its place at home
+            points[_P11] = self._p11
+            turn = self._turn(float(q[0]) - self._theta1_home)
+            points[_C] = (self._c_home - self._o1) @ turn.T + self._o1
+            jac[_C, :, 0] = self._axis_skew @ (points[_C] - self._o1)
             base = (float(q[0]), points, jac, str(motion.status))
             if len(self._cache) >= _ROT_CACHE:
                 self._cache.pop(next(iter(self._cache)))
@@ -1177,32 +1193,59 @@ class _FingerFrame:
         a, b = np.vstack(rows), np.concatenate(rhs)
         return np.linalg.solve(a.T @ a, a.T @ b)
 
+    def _omega_home(self, theta2: float, ev: _Evaluation) -> np.ndarray:
+        """w (theta1-home frame) at theta2, from an evaluation at that theta2 (cached)."""
+        w_home = self._omegas.get(theta2)
+        if w_home is None:
+            w_home = self._turn(self._theta1_home - float(ev.q[0])) @ self._coupler_velocity(ev)
+            if len(self._omegas) >= 64:
+                self._omegas.pop(next(iter(self._omegas)))
+            self._omegas[theta2] = w_home
+        return w_home
+
     def coupler_rates(self, ev: _Evaluation) -> tuple[np.ndarray, np.ndarray]:
         """(w, dw/dtheta2) in H at the evaluation. w depends on theta2 alone (the 4R is driven
         by theta2) and turns with theta1; dw/dtheta2 is the secant through the nearest other
-        theta2 evaluated (within 0.01 rad), else a difference over one more evaluation at
-        theta2 + 1e-6 rad."""
-        w = self._coupler_velocity(ev)
+        theta2 evaluated (within 0.05 rad), else a difference over one more evaluation at
+        theta2 + 1e-6 rad. (It enters only the theta2-theta2 second derivatives.)"""
         theta2 = float(ev.q[1])
-        back = self._turn(self._theta1_home - float(ev.q[0]))
-        w_home = back @ w
-        if not any(abs(t - theta2) < 1e-12 for t, _ in self._rates):
-            self._rates.append((theta2, w_home))
-            if len(self._rates) > 16:
-                self._rates.pop(0)
-        others = [
-            (abs(t - theta2), t, v) for t, v in self._rates if 1e-7 <= abs(t - theta2) <= 0.01
-        ]
-        if others:
-            _, t, v = min(others, key=lambda e: e[0])
-        else:
+        w_home = self._omega_home(theta2, ev)
+        best, other = math.inf, None
+        for t in self._omegas:
+            gap = abs(t - theta2)
+            if 1e-7 <= gap < best and gap <= 0.05:
+                best, other = gap, t
+        if other is None:
             probe = ev.q.copy()
             probe[1] += 1e-6
-            t = float(probe[1])
-            v = back @ self._coupler_velocity(self.kinematics(probe))
-            self._rates.append((t, v))
-        w_dot_home = (w_home - v) / (theta2 - t)
-        return w, back.T @ w_dot_home
+            other = float(probe[1])
+            self._omega_home(other, self.kinematics(probe))
+        w_dot_home = (w_home - self._omegas[other]) / (theta2 - other)
+        turn = self._turn(float(ev.q[0]) - self._theta1_home)
+        return turn @ w_home, turn @ w_dot_home
+
+
+def _d0_hessian_exact(ev: _Evaluation, frame: _FingerFrame) -> np.ndarray:
+    """The part of d0's Hessian known in closed form at an evaluation (d0 = |P9 - P11|):
+    ``J9^T (I - u u^T) J9 / d0`` plus the theta1 rows of ``u . d2 P9``, theta1 turning P9 about
+    the O1 axis e1 (``d2 P9 / dtheta1 dq_j = e1 x J9_j``, ``e1 x (e1 x (P9 - O1))``). The rest,
+    ``u . d2 P9 / dq_i dq_j`` over theta2, theta6, theta7 (the transmission's curvature), comes
+    from differences (:meth:`_Problem._hessians`)."""
+    cached = ev._d0_exact
+    if cached is not None:
+        return cached
+    j9 = ev.jacobians[_P9]
+    u = (ev.points[_P9] - ev.points[_P11]) / ev.d0
+    ju = u @ j9
+    h = (j9.T @ j9 - np.outer(ju, ju)) / ev.d0
+    se = frame._axis_skew
+    row = u @ (se @ j9)  # u . (e1 x J9_j)
+    row[0] = u @ (se @ se @ (ev.points[_P9] - frame._o1))
+    h[0, :] += row
+    h[:, 0] += row
+    h[0, 0] -= row[0]
+    ev._d0_exact = h
+    return h
 
 
 def _contact_sites(ev: _Evaluation, obj: _Object) -> None:
@@ -1311,6 +1354,7 @@ class _State:
     force: float  # actuator force F, N
     residual: float  # relative stationarity residual
     multipliers: dict
+    hessian: np.ndarray | None = None  # the Lagrangian's Hessian the solve last used
 
 
 class _Problem:
@@ -1354,14 +1398,18 @@ class _Problem:
 
     def _hessians(self, q: np.ndarray, ev: _Evaluation) -> None:
         """The Hessian of d0 at q by forward differences of its exact gradient (the theta1
-        column costs no model evaluation: a turn about O1)."""
+        column costs no model evaluation: a turn about O1); kept as the remainder beyond its
+        exact part (:func:`_d0_hessian_exact`), which varies slowly with the pose."""
         hd0 = np.zeros((4, 4))
-        for j in range(4):
+        for j in range(1, 4):
             qj = q.copy()
             qj[j] += _FD_STEP
             evj = self.frame.kinematics(qj)
             hd0[:, j] = (evj.grad_d0 - ev.grad_d0) / _FD_STEP
-        self._hessian = (q.copy(), 0.5 * (hd0 + hd0.T), None)
+        exact = _d0_hessian_exact(ev, self.frame)
+        hd0[:, 0] = exact[:, 0]  # theta1's column is exact: a turn about O1
+        hd0 = 0.5 * (hd0 + hd0.T)
+        self._hessian = (q.copy(), hd0 - exact, None)
         self.hessian_refreshes += 1
 
     def _lagrangian_hessian(self, q, ev, ids, nu, mode, force: bool = False) -> np.ndarray:
@@ -1382,7 +1430,7 @@ class _Problem:
                 or np.abs(self._hessian[0] - q).max() > _HESSIAN_REUSE
             ):
                 self._hessians(q, ev)
-            h = h + weight_d0 * self._hessian[1]
+            h = h + weight_d0 * (_d0_hessian_exact(ev, self.frame) + self._hessian[1])
         return h
 
     # -- the Newton solve ----------------------------------------------------------------------
@@ -1404,6 +1452,7 @@ class _Problem:
         refreshed_here = False
         c_tol = min(tol, _CONSTRAINT_MM)
         nu_kkt: np.ndarray | None = None
+        h, h_ids = None, None
         ev = self.evaluate(q)
         if self._last is not None:
             self._secant_update(self._last, ev)
@@ -1452,7 +1501,9 @@ class _Problem:
                     )
                     if dropped is None:
                         self._last = ev
-                        return self._state(q, ev, sites, limits, ids, nu, r_max / scale)
+                        state = self._state(q, ev, sites, limits, ids, nu, r_max / scale)
+                        state.hessian = h if h_ids == ids else None
+                        return state
                     if changes >= _ACTIVE_SET_CHANGES:
                         return None
                     changes += 1
@@ -1470,14 +1521,21 @@ class _Problem:
                 stalled += 1
                 if stalled >= _STALLED_ITERATIONS:
                     return None
-            slow = (
-                residual > 0.1 * previous
-                and self._hessian is not None
-                and (np.abs(self._hessian[0] - q).max() > 1e-3)
-            )
+            # the Lagrangian's Hessian is formed once per active set and kept while Newton
+            # converges fast (a chord method: the pose moves little within a step); anew when
+            # the iteration slows down, with d0's differences refreshed once if they are old
+            slow = residual > 0.3 * previous
             previous = residual
-            h = self._lagrangian_hessian(q, ev, ids, nu, mode, force=slow and not refreshed_here)
-            refreshed_here = refreshed_here or slow
+            if h_ids != ids or slow:
+                stale = (
+                    slow
+                    and not refreshed_here
+                    and self._hessian is not None
+                    and np.abs(self._hessian[0] - q).max() > 1e-3
+                )
+                h = self._lagrangian_hessian(q, ev, ids, nu, mode, force=stale)
+                refreshed_here = refreshed_here or stale
+                h_ids = list(ids)
             m = len(ids)
             kkt = np.zeros((4 + m, 4 + m))
             kkt[:4, :4] = h
@@ -1522,7 +1580,9 @@ class _Problem:
                 - (rs / ss**2)[..., None, None] * np.outer(s, s)
             )
 
-        self._hessian = (q_h, psb(hd0, new.grad_d0 - old.grad_d0), hg)
+        y = new.grad_d0 - old.grad_d0
+        y = y - 0.5 * (_d0_hessian_exact(new, self.frame) + _d0_hessian_exact(old, self.frame)) @ s
+        self._hessian = (q_h, psb(hd0, y), hg)
 
     def _most_violated(self, ev: _Evaluation, sites, limits):
         worst, which = -_FEASIBILITY_MM, None
@@ -1577,7 +1637,9 @@ class _Problem:
         the KKT system differentiated with respect to the target d0."""
         ids, rows, _ = self._rows(state.ev, state.sites, state.limits, _DISPLACEMENT, state.ev.d0)
         nu = np.array([state.multipliers.get(i, -state.force if i == "d0" else 0.0) for i in ids])
-        h = self._lagrangian_hessian(state.q, state.ev, ids, nu, _DISPLACEMENT)
+        h = state.hessian
+        if h is None:
+            h = self._lagrangian_hessian(state.q, state.ev, ids, nu, _DISPLACEMENT)
         m = len(ids)
         kkt = np.zeros((4 + m, 4 + m))
         kkt[:4, :4] = h
@@ -1621,7 +1683,11 @@ class _Problem:
             return math.inf, None
         if fresh:
             self._hessians(state.q, state.ev)
-        h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
+            h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
+        elif state.hessian is not None:
+            h = state.hessian
+        else:
+            h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
         reduced = basis.T @ h @ basis
         values, vectors = np.linalg.eigh(0.5 * (reduced + reduced.T))
         direction = basis @ vectors[:, 0]
@@ -2035,18 +2101,33 @@ def _check_clear(obj: _Object, hand: HandParams, fingers: Sequence[int], q: np.n
     geometry = finger_geometry(q, hand.finger)
     for row, finger in enumerate(fingers):
         points = np.asarray(geometry.points[row]) @ frames[finger, :3, :3].T + frames[finger, :3, 3]
-        for link, capsules in LINK_CAPSULES.items():
-            for name_a, name_b, radius in capsules:
-                a = points[POINT_NAMES.index(name_a)][None, :]
-                b = points[POINT_NAMES.index(name_b)][None, :]
-                _, phi, _, _ = obj._segments(a, b)
-                gap = float(phi[0]) - radius
-                if gap < -1e-6:
-                    raise ValueError(
-                        f"the object intersects finger {finger + 1}'s {link.replace('_', ' ')} at "
-                        f"the start pose (by {-gap:.4g} mm): an object must lie clear of the "
-                        "fingers where the closing starts"
-                    )
+        gaps = _capsule_gaps(points, obj)
+        worst = int(np.argmin(gaps))
+        if gaps[worst] < -1e-6:
+            link = _ALL_CAPSULES[worst][0].replace("_", " ")
+            raise ValueError(
+                f"the object intersects finger {finger + 1}'s {link} at the start pose (by "
+                f"{-gaps[worst]:.4g} mm): an object must lie clear of the fingers where the "
+                "closing starts"
+            )
+
+
+#: every capsule of every link: (link, index of point a, index of point b, radius)
+_ALL_CAPSULES = tuple(
+    (link, POINT_NAMES.index(a), POINT_NAMES.index(b), r)
+    for link, capsules in LINK_CAPSULES.items()
+    for a, b, r in capsules
+)
+_ALL_A = np.array([c[1] for c in _ALL_CAPSULES])
+_ALL_B = np.array([c[2] for c in _ALL_CAPSULES])
+_ALL_R = np.array([c[3] for c in _ALL_CAPSULES])
+
+
+def _capsule_gaps(points: np.ndarray, obj: _Object) -> np.ndarray:
+    """``(n,)`` mm: the distance of each of a finger's capsules (points ``(25, 3)`` in the palm
+    frame) to the object."""
+    _, phi, _, _ = obj._segments(points[_ALL_A], points[_ALL_B])
+    return phi - _ALL_R
 
 
 # --------------------------------------------------------------------------------------------
@@ -2316,15 +2397,10 @@ def _final_interference(state: _State, frame: _FingerFrame, obj) -> str:
         return ""
     geometry = finger_geometry(state.q, hand.finger)
     points = np.asarray(geometry.points) @ frame.rotation.T + frame.origin
-    for link, capsules in LINK_CAPSULES.items():
-        if link in CONTACT_LINKS:
-            continue
-        for name_a, name_b, radius in capsules:
-            a = points[POINT_NAMES.index(name_a)][None, :]
-            b = points[POINT_NAMES.index(name_b)][None, :]
-            gap = float(obj._segments(a, b)[1][0]) - radius
-            if gap < -INTERFERENCE_TOLERANCE_MM:
-                return f"its {link.replace('_', ' ')} passes into the object by {-gap:.3g} mm"
+    gaps = _capsule_gaps(points, obj)
+    for n, (link, *_rest) in enumerate(_ALL_CAPSULES):
+        if link not in CONTACT_LINKS and gaps[n] < -INTERFERENCE_TOLERANCE_MM:
+            return f"its {link.replace('_', ' ')} passes into the object by {-gaps[n]:.3g} mm"
     return ""
 
 
