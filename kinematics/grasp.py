@@ -2230,7 +2230,19 @@ def _final_at_stall(problem: _Problem, before: _State, after: _State) -> _State 
             flo = 0.5 * flo if side == 1 else flo
             side = 1
     state = problem.solve(best.q, best.sites, best.limits, _FORCE, math.nan, _FINAL_TOLERANCE)
-    return state
+    if state is not None:
+        return state
+    # F(d0) jumps across f10 (a snap-through: the path folds and the finger snaps to another
+    # branch). Under force control the finger settles where F = f10 on the branch it snaps to,
+    # else back on the one it left: the force balance from either side of the jump.
+    for side_state in (hi, lo):
+        state = problem.solve(side_state.q, side_state.sites, side_state.limits, _FORCE,
+                              math.nan, _FINAL_TOLERANCE)  # fmt: skip
+        if state is None:
+            state = problem.fallback(side_state.q, _FORCE, math.nan, _FINAL_TOLERANCE)
+        if state is not None:
+            return state
+    return None
 
 
 def _final_at_end(problem: _Problem, last: _State) -> _State | None:
