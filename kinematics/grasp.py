@@ -1011,6 +1011,17 @@ _SITE_QUERY = np.array(
     ]
 )  # fmt: skip
 _SITE_ROWS = np.arange(_LINK_COUNT * _SITES)
+#: The phalanges' caps at the knuckle O7 are one sphere (same centre and radius): the distal
+#: phalanx's start site duplicates the intermediate's end site, so only the latter is ever a
+#: constraint (a contact at O7 is the intermediate's; two equal constraints would make the KKT
+#: system singular).
+_SHARED_CAP = 3 * CONTACT_LINKS.index("distal") + 0
+assert (
+    _CAPSULES[CONTACT_LINKS.index("distal")][0] == _CAPSULES[CONTACT_LINKS.index("intermediate")][1]
+)
+assert (
+    _CAPSULES[CONTACT_LINKS.index("distal")][2] == _CAPSULES[CONTACT_LINKS.index("intermediate")][2]
+)
 
 
 @dataclass(eq=False)
@@ -1589,6 +1600,7 @@ class _Problem:
         if ev.g is not None:
             g = np.where(ev.valid, ev.g, np.inf)
             g[list(sites)] = np.inf
+            g[_SHARED_CAP] = np.inf  # the intermediate's own cap at O7 stands for it
             i = int(np.argmin(g))
             if g[i] < worst:
                 worst, which = float(g[i]), i
@@ -1836,7 +1848,8 @@ class _Problem:
         if ev.g is not None:
             for link in range(_LINK_COUNT):
                 cand = [3 * link + kind for kind in range(_SITES)
-                        if ev.valid[3 * link + kind] and ev.g[3 * link + kind] <= 1e-6]  # fmt: skip
+                        if ev.valid[3 * link + kind] and ev.g[3 * link + kind] <= 1e-6
+                        and 3 * link + kind != _SHARED_CAP]  # fmt: skip
                 sites += cand
         limits = [2 * j + side for j in range(4) for side in (0, 1)
                   if abs(x[j] - self.limits[j, side]) <= 1e-9]  # fmt: skip
