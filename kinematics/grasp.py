@@ -2267,7 +2267,7 @@ def _final_at_end(problem: _Problem, last: _State) -> _State | None:
     return state
 
 
-def _run_closing(frame, obj, springs, f10, steps, start) -> Closing:
+def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True) -> Closing:
     problem = _Problem(frame, obj, springs, f10)
     first = _first_state(problem, start)
     if first is None:  # cannot happen for a start within the stops; reported, not raised
@@ -2305,7 +2305,7 @@ def _run_closing(frame, obj, springs, f10, steps, start) -> Closing:
             "solved; the rows end at the last solved step"
         )
     return _closing_result(states, final, stop, status, reason, frame, obj, springs, f10, steps,
-                           start)  # fmt: skip
+                           start, alone)  # fmt: skip
 
 
 def _per_link(state: _State) -> dict:
@@ -2348,7 +2348,9 @@ def _per_link(state: _State) -> dict:
     return out
 
 
-def _closing_result(states, final, stop, status, reason, frame, obj, springs, f10, steps, start):
+def _closing_result(
+    states, final, stop, status, reason, frame, obj, springs, f10, steps, start, alone=True
+):
     rows = list(states) + ([final] if final is not None else [])
     links = [_per_link(s) for s in rows]
 
@@ -2390,7 +2392,7 @@ def _closing_result(states, final, stop, status, reason, frame, obj, springs, f1
             if ejections:
                 parts.append("ejected: " + ", ".join(f"{link} at row {r}" for link, r in ejections))
             reason = f"{name}: " + "; ".join(parts)
-            interference = _final_interference(rows[-1], frame, obj)
+            interference = _final_interference(rows[-1], frame, obj, alone)
             if interference:
                 status, reason = Status.INTERFERENCE, f"{name}: {interference}; " + reason
     return Closing(
@@ -2411,13 +2413,14 @@ def _closing_result(states, final, stop, status, reason, frame, obj, springs, f1
     )  # fmt: skip
 
 
-def _final_interference(state: _State, frame: _FingerFrame, obj) -> str:
+def _final_interference(state: _State, frame: _FingerFrame, obj, alone: bool = True) -> str:
     """Words for what makes the final pose impossible, or "": a link that carries no contact
     inside the object, or the finger in itself or the palm."""
     hand = frame.hand
-    result = finger_interference(state.q, hand, finger=frame.finger)
-    if result.interferes:
-        return str(result.reason)
+    if alone:  # in a hand, the hand's check covers the finger with itself and the palm
+        result = finger_interference(state.q, hand, finger=frame.finger)
+        if result.interferes:
+            return str(result.reason)
     if obj is None:
         return ""
     geometry = finger_geometry(state.q, hand.finger)
@@ -2683,7 +2686,9 @@ def close_hand(
         raise TypeError(f"springs must be a Springs or None; got {type(springs).__name__}")
     _check_clear(obj, hand, range(FINGER_COUNT), q0)
     fingers = tuple(
-        _run_closing(_FingerFrame(hand, i), obj, _check_springs(springs, q0[i]), f10, steps, q0[i])
+        _run_closing(
+            _FingerFrame(hand, i), obj, _check_springs(springs, q0[i]), f10, steps, q0[i], False
+        )
         for i in range(FINGER_COUNT)
     )
     return _hand_result(fingers, obj, hand, mu)
