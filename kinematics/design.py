@@ -47,7 +47,14 @@ import numpy as np
 
 from kinematics._validation import as_finite_scalar, as_float_array
 from kinematics.figures import default_grid
-from kinematics.spherical_finger_model import FingerModel, finger_model
+from kinematics.spherical_finger_model import (
+    ACTUATOR_DEAD_CENTRE_LIMIT,
+    CONDITION_LIMIT,
+    FORCE_AMPLIFICATION_LIMIT,
+    TRANSMISSION_ANGLE_LIMIT,
+    FingerModel,
+    finger_model,
+)
 from kinematics.spherical_finger_params import ASSEMBLY_MODES, P8_SIDES, SphericalFingerParams
 from kinematics.status import Status
 
@@ -735,7 +742,9 @@ class _Point:
 
 #: scan budget (designs) per measure: the coarse grid has floor(budget ** (1/d)) points per axis
 #: (2 to 21). A stability map costs ~16 ms, a home pose ~0.5 ms, a grasp closing seconds.
-_SCAN_BUDGET = {"home_margin": 343, "stable_share": 64, "grasp_score": 8}
+#: home_margin's constraints for SLSQP (:meth:`_Search._home_point`).
+_HOME_CONSTRAINTS = 11
+_SCAN_BUDGET = {"home_margin": 729, "stable_share": 64, "grasp_score": 8}
 
 
 class _Search:
@@ -768,23 +777,14 @@ class _Search:
         x = self.x(u)
         changes = {n: float(v) for n, v in zip(self.names, x, strict=True)}
         infeasible = -1.0 - abs(self.target)
-        size = 4 if self.measure == "home_margin" else 1
+        size = _HOME_CONSTRAINTS if self.measure == "home_margin" else 1
         try:
             design = design_with(self.base, changes, follow_contacts=self.follow)
         except ValueError as error:
             point = _Point(u, -math.inf, False, np.full(size, infeasible), None, str(error))
         else:
             if self.measure == "home_margin":
-                margin, f, status, reason = _home_margin(design, self.options.get("q"))
-                ok = str(status) == Status.OK.value
-                value = float(margin) if ok else -math.inf
-                constraint = (
-                    (np.asarray(f, dtype=float) - self.target - self.margin)
-                    if ok
-                    else (np.full(size, infeasible))
-                )
-                point = _Point(u, value, ok and value >= self.target, constraint, design,
-                               "" if ok else f"{status}: {reason}")  # fmt: skip
+                point = self._home_point(u, design, infeasible)
             else:
                 result = _evaluate(design, self.measure, self.options)
                 value = result.value if result.ok else -math.inf
@@ -796,6 +796,36 @@ class _Search:
 
     def feasible(self, u: object) -> bool:
         return self.point(u).feasible
+
+    def _home_point(self, u: np.ndarray, design: SphericalFingerParams, infeasible: float):
+        """home_margin's point. Its smooth constraints (>= 0 where feasible): f_i - target
+        (4), the actuator's angle from dead centre - 5 deg, the five-bar's and the RSSR's
+        transmission angles - 2 deg, 1 - |f_i| / (100 f10) (4): the near-singular rules of
+        ``contact_forces`` as functions, so that SLSQP sees the edge of the ok set as a smooth
+        constraint instead of a jump. At a near-singular pose f is solved from the J and tau
+        that ``contact_forces`` returns (the forces it withholds); where the pose is singular or
+        does not assemble, every constraint is -1 - |target|."""
+        model = finger_model(design)
+        forces = model.contact_forces(_default_q(model, self.options.get("q")), 1.0)
+        status, reason = str(forces.status), str(forces.reason)
+        ok = status == Status.OK.value
+        value = float(np.min(forces.f)) if ok else -math.inf
+        constraint = np.full(_HOME_CONSTRAINTS, infeasible)
+        raw = np.asarray(forces.f, dtype=float)
+        if status == Status.NEAR_SINGULAR.value and float(forces.condition) <= CONDITION_LIMIT:
+            raw = np.linalg.solve(np.asarray(forces.jacobian).T, np.asarray(forces.tau))
+        if ok or status == Status.NEAR_SINGULAR.value:
+            t = forces.transmission
+            edge = self.margin
+            constraint = np.concatenate([
+                raw - self.target - self.margin,
+                [float(t.actuator_dead_centre) - ACTUATOR_DEAD_CENTRE_LIMIT - edge,
+                 float(t.five_bar) - TRANSMISSION_ANGLE_LIMIT - edge,
+                 float(t.rssr) - TRANSMISSION_ANGLE_LIMIT - edge],
+                1.0 - np.abs(raw) / FORCE_AMPLIFICATION_LIMIT,
+            ])  # fmt: skip
+        feasible = ok and value >= self.target
+        return _Point(u, value, feasible, constraint, design, "" if ok else f"{status}: {reason}")
 
 
 def _scan_grid(lo: np.ndarray, hi: np.ndarray, per_axis: int) -> np.ndarray:
@@ -843,18 +873,25 @@ def _compass(search: _Search, u: np.ndarray, lo, hi, step: float, budget: int) -
 
 def _slsqp(search: _Search, start: np.ndarray, lo, hi, maximise: bool = False) -> np.ndarray:
     """SLSQP from ``start``: the nearest point with every constraint >= 0 (or, ``maximise``,
-    the point with the largest smallest constraint, by the epigraph form)."""
+    the point with the largest measure, by the epigraph form max t s.t. measure terms >= t and
+    the other constraints, e.g. the near-singular rules of home_margin, >= 0)."""
     from scipy.optimize import minimize  # lazy: only the search needs scipy
 
     bounds = list(zip(lo, hi, strict=True))
     if maximise:
-        c0 = float(np.min(search.point(start).constraint))
-        z0 = np.append(start, c0)
+        terms = 4 if search.measure == "home_margin" else 1  # the f_i - target (or value - target)
+
+        def epigraph(z: np.ndarray) -> np.ndarray:
+            c = np.array(search.point(z[:-1]).constraint, dtype=float)
+            c[:terms] -= z[-1]
+            return c
+
+        c0 = search.point(start).constraint
+        z0 = np.append(start, float(np.min(c0[:terms])))
         result = minimize(
             lambda z: -z[-1], z0, jac=lambda z: np.append(np.zeros(z.size - 1), -1.0),
             method="SLSQP", bounds=[*bounds, (None, None)],
-            constraints=[{"type": "ineq",
-                          "fun": lambda z: search.point(z[:-1]).constraint - z[-1]}],
+            constraints=[{"type": "ineq", "fun": epigraph}],
             options={"maxiter": 60, "ftol": 1e-10},
         )  # fmt: skip
         return np.clip(result.x[:-1], lo, hi)
@@ -935,7 +972,7 @@ def suggest_design(
     Method: the changes are searched in relative units u_i = (x_i - x0_i) / scale_i
     (:func:`field_scale`) within the box ``ranges`` (default :func:`field_range`: +- 50 %),
     minimising |u|^2. A coarse grid over the box (``scan`` points per axis; default from a
-    budget of 343 designs for home_margin, 64 for stable_share, 8 for grasp_score) gives the
+    budget of 729 designs for home_margin, 64 for stable_share, 8 for grasp_score) gives the
     starts. For ``home_margin`` (smooth: min_i f_i with each f_i smooth in the design) scipy's
     SLSQP solves min |u|^2 s.t. f_i(u) / f10 >= target for i = 1..4, from params itself and from
     the three nearest feasible grid points; a converged point that misses the exact check by
@@ -948,8 +985,9 @@ def suggest_design(
     evaluating the measure exactly.
 
     When no design found reaches the target, the status is "unreachable" and ``params`` is the
-    best design found (for home_margin after an SLSQP maximisation of min_i f_i from the three
-    best grid points), with its value.
+    best design found, with its value. (For home_margin, when no grid point reaches the target,
+    SLSQP first maximises min_i f_i from the five best grid points; a feasible point it meets
+    starts the nearest-point search above.)
 
     Args:
         params: the design.  fields: names of numeric fields of ``SphericalFingerParams``.
@@ -1022,7 +1060,21 @@ def suggest_design(
                           f"{target:g}: nothing to change")  # fmt: skip
         grid = _scan_grid(lo, hi, per_axis)
         points = [search.point(u) for u in grid]
-        feasible = sorted((p for p in points if p.feasible), key=lambda p: float(p.u @ p.u))
+
+        def by_distance(candidates) -> list[_Point]:
+            return sorted((p for p in candidates if p.feasible), key=lambda p: float(p.u @ p.u))
+
+        def by_value() -> list[_Point]:
+            return sorted((p for p in search.cache.values() if math.isfinite(p.value)),
+                          key=lambda p: -p.value)  # fmt: skip
+
+        feasible = by_distance(points)
+        if measure == "home_margin" and not feasible:
+            # no grid point reaches the target: climb from the best five (SLSQP on the
+            # epigraph max t s.t. f_i >= t); any feasible point met becomes a start
+            for start in [p.u for p in by_value()[:5]]:
+                search.point(_slsqp(search, start, lo, hi, maximise=True))
+            feasible = by_distance(search.cache.values())
         starts = [p.u for p in feasible[:3]]
         candidates: list[_Point] = list(feasible[:1])
         if measure == "home_margin":
@@ -1041,9 +1093,9 @@ def suggest_design(
                 nearest = min(candidates, key=lambda p: float(p.u @ p.u))
                 u = _compass(search, nearest.u, lo, hi, 0.05, budget=60)
                 candidates.append(search.point(u))
-        candidates = [p for p in candidates if p.feasible]
+        candidates = by_distance(candidates)
         if candidates:
-            chosen = min(candidates, key=lambda p: float(p.u @ p.u))
+            chosen = candidates[0]
             changes = _changed_fields(params, chosen.design)
             return finish(
                 chosen,
@@ -1052,23 +1104,22 @@ def suggest_design(
                 f"{target:g} (relative change {math.sqrt(chosen.u @ chosen.u):.3g})",
             )
         # Nothing reaches the target: report the best design found.
-        valid = sorted((p for p in search.cache.values() if math.isfinite(p.value)),
-                       key=lambda p: -p.value)  # fmt: skip
-        if measure == "home_margin" and valid:
-            for start in [p.u for p in valid[:3]]:
-                search.point(_slsqp(search, start, lo, hi, maximise=True))
-            valid = sorted((p for p in search.cache.values() if math.isfinite(p.value)),
-                           key=lambda p: -p.value)  # fmt: skip
+        valid = by_value()
         ranges_text = ", ".join(f"{n} in [{a:.4g}, {b:.4g}]" for n, (a, b) in box.items())
         if not valid:
             return finish(None, Status.UNREACHABLE.value,
                           f"no valid design with {ranges_text} was found; {measure} cannot reach "
                           f"{target:g}")  # fmt: skip
-        best = valid[0]
+        # the best value; among designs within rounding of it, the nearest to params (a field
+        # that does not move the measure, e.g. alpha at home, is then left unchanged)
+        tie = 1e-9 * max(1.0, abs(valid[0].value))
+        best = min((p for p in valid if p.value >= valid[0].value - tie),
+                   key=lambda p: float(p.u @ p.u))  # fmt: skip
         return finish(
             best,
             Status.UNREACHABLE.value,
-            f"no design with {ranges_text} reaches {measure} >= {target:g}: the best "
+            f"the search found no design with {ranges_text} that reaches {measure} >= "
+            f"{target:g}: the best "
             f"found is {best.value:.4g} "
             f"({_describe(_changed_fields(params, best.design)) or 'unchanged'})",
         )
