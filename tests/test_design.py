@@ -290,8 +290,8 @@ def test_a_sweep_can_be_cancelled_from_its_progress_callback() -> None:
     assert all("cancelled" in r for r in sweep.reasons.ravel()[3:])
     # a callable works too, and a sweep left alone runs to the end
     calls = []
-    stopped = design_sweep(P, "c2", xs, "a2", ys, "home_margin",
-                           cancel=lambda: len(calls) >= 5, progress=lambda d, t: calls.append(d))  # fmt: skip
+    stopped = design_sweep(P, "c2", xs, "a2", ys, "home_margin", cancel=lambda: len(calls) >= 5,
+                           progress=lambda d, t: calls.append(d))  # fmt: skip
     assert stopped.cancelled and stopped.done == 5
     full_progress = []
     full = design_sweep(P, "c2", xs, "a2", ys, "home_margin",
