@@ -463,3 +463,21 @@ def test_design_module_imports_scipy_only_when_it_searches() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=dz.__file__.rsplit("/kinematics/", 1)[0])  # fmt: skip
     assert out.stdout.strip() == "False"
+
+
+# ------------------------------------------------------------------------- grasp score
+def test_a_grasp_score_sweep_equals_close_hand_at_its_cells() -> None:
+    """grasp_score over a small sweep, recomputed with close_hand directly at random cells."""
+    grasp = pytest.importorskip(
+        "kinematics.grasp", reason="kinematics/grasp.py (issue 8's close_hand) is not merged yet"
+    )
+    from kinematics.hand import HandParams
+
+    objects = (grasp.Sphere((0.0, 0.0, 60.0), 25.0),)
+    xs, ys = np.array([13.18, 16.0]), np.array([38.0, 44.29])
+    sweep = design_sweep(P, "c2", xs, "a2", ys, "grasp_score", objects=objects, steps=40)
+    for iy, ix in _random_cells(sweep, 2, seed=4):
+        hand = HandParams(finger=SphericalFingerParams(c2=float(xs[ix]), a2=float(ys[iy])))
+        held = [bool(grasp.close_hand(o, hand=hand, steps=40).held) for o in objects]
+        assert sweep.ok[iy, ix]
+        assert sweep.values[iy, ix] == sum(held) / len(held)

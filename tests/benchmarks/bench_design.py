@@ -33,6 +33,7 @@ if str(REPO) not in sys.path:  # allow running the script without installing the
     sys.path.insert(0, str(REPO))
 
 from kinematics.design import (  # noqa: E402
+    FIELD_KINDS,
     design_sweep,
     distal_ratio,
     field_range,
@@ -41,6 +42,8 @@ from kinematics.design import (  # noqa: E402
     suggest_design,
 )
 from kinematics.figures import default_grid  # noqa: E402
+from kinematics.hand import GRASP_NAMES, HandParams, grasp_configuration  # noqa: E402
+from kinematics.interference import hand_interference  # noqa: E402
 from kinematics.spherical_finger import (  # noqa: E402
     SphericalFingerParams,
     assembly_range,
@@ -132,6 +135,13 @@ def _describe(p: SphericalFingerParams, label: str) -> None:
     for deg in range(0, 181, 10):
         shares.append(f"{deg}:{100 * stable_share(p, theta7=math.radians(deg), n=101):.1f}")
     print(f"    stable share (%) at theta7 (deg), 101 x 101: {' '.join(shares)}")
+    hand = HandParams(finger=p)
+    for name in GRASP_NAMES[1:]:
+        q = grasp_configuration(name, hand)
+        clearance = float(hand_interference(q, hand).clearance)
+        forces = contact_forces(q[1], p)
+        print(f"    {name} preset: finger 2 f = {np.array2string(forces.f, precision=4)} "
+              f"({forces.status}); hand clearance {clearance:.2f} mm")  # fmt: skip
     r = assembly_range(p)
     ranges = ", ".join(
         f"{n} ({math.degrees(a):.2f}, {math.degrees(b):.2f})"
@@ -154,6 +164,22 @@ def findings(params, suggestion, sweep) -> None:
           f"{int((sweep.values > 0).sum())} of 441 cells hold somewhere")  # fmt: skip
     impossible = suggest_design(params, FIELDS, "home_margin", 1.0)
     print(f"  target 1.0: {impossible.status}: {impossible.reason}")
+    print("  one field at a time, home_margin >= 0.05 within the default ranges:")
+    for name, kind in FIELD_KINDS.items():
+        if kind == "category":
+            continue
+        one = suggest_design(params, (name,), "home_margin", TARGET)
+        change = ", ".join(f"{n} {a:.4g} -> {b:.4g}" for n, (a, b) in one.changes.items())
+        print(f"    {name:13s} {one.status:12s} best {one.value:8.4f}  {change}")
+    share = suggest_design(params, FIELDS, "stable_share", TARGET)
+    print(
+        f"  stable_share >= {TARGET} over {FIELDS}: {share.status}: {share.reason} "
+        f"({share.evaluations} designs)"
+    )
+    cylindrical = grasp_configuration("cylindrical", HandParams(finger=params))[1]
+    for fields in (FIELDS, (*FIELDS, "lever_angle"), (*FIELDS, "a1", "b1", "c1")):
+        at = suggest_design(params, fields, "home_margin", TARGET, q=cylindrical)
+        print(f"  at finger 2's cylindrical pose over {fields}: {at.status}: {at.reason}")
 
 
 if __name__ == "__main__":
