@@ -236,6 +236,41 @@ def test_a_distal_ratio_sweep_over_a_contact_and_a_categorical_field() -> None:
     assert np.all(sweep.values[0] > 0.5) and np.all(sweep.values[1] < 0.0)
 
 
+@pytest.mark.parametrize("name", [n for n, kind in FIELD_KINDS.items() if kind != "category"])
+def test_every_numeric_field_can_be_swept(name: str) -> None:
+    """Both ends of the field's default range, against contact_forces of the design built
+    directly (the contact on a changed link moved by hand to keep its ratio)."""
+    low, high = field_range(P, name)
+    other = "a2" if name == "c2" else "c2"  # kept at its value
+    sweep = design_sweep(P, name, [low, high], other, [getattr(P, other)], "home_margin")
+    assert sweep.status == "ok" and sweep.done == 2
+    for ix, value in enumerate((low, high)):
+        changes = {name: value}
+        for contact, link in (("k1", "l1"), ("k2", "l1"), ("k3", "l2"), ("k4", "l3")):
+            if name == link:
+                changes[contact] = getattr(P, contact) * value / getattr(P, link)
+        try:
+            design = replace(P, **changes)
+        except ValueError as error:
+            assert not sweep.ok[0, ix] and str(error) in sweep.reasons[0, ix]
+            continue
+        r = contact_forces(home_configuration(design), design)
+        assert sweep.ok[0, ix] == bool(r.ok)
+        assert sweep.values[0, ix] == (float(r.f.min()) if r.ok else 0.0)
+
+
+def test_a_design_whose_home_is_near_singular_is_not_ok_with_its_reason() -> None:
+    """The straight lever puts home 3.05 deg from the actuator's dead centre (near singular):
+    home_margin has no number there."""
+    straight = SphericalFingerParams.straight_lever()
+    r = contact_forces(home_configuration(straight), straight)
+    assert str(r.status) == Status.NEAR_SINGULAR.value
+    sweep = design_sweep(P, "lever_angle", [P.lever_angle, math.pi], "c2", [16.0], "home_margin")
+    assert sweep.ok[0, 0] and not sweep.ok[0, 1]
+    assert str(r.reason) in sweep.reasons[0, 1] and "near_singular" in sweep.reasons[0, 1]
+    assert sweep.values[0, 1] == 0.0 and home_margin(straight) == 0.0
+
+
 def test_each_design_is_built_once(monkeypatch: pytest.MonkeyPatch) -> None:
     calls = []
     original = sfp.assemble_at_home
