@@ -828,12 +828,21 @@ class _Search:
         return _Point(u, value, feasible, constraint, design, "" if ok else f"{status}: {reason}")
 
 
-def _scan_grid(lo: np.ndarray, hi: np.ndarray, per_axis: int) -> np.ndarray:
-    axes = [
-        np.linspace(a, b, per_axis) if b > a else np.array([a]) for a, b in zip(lo, hi, strict=True)
-    ]
-    mesh = np.meshgrid(*axes, indexing="ij")
-    return np.stack([m.ravel() for m in mesh], axis=-1)
+def _scan_grid(lo: np.ndarray, hi: np.ndarray, per_axis: int, budget: int) -> np.ndarray:
+    """The coarse scan of the box: a grid of ``per_axis`` points per axis, or, where that grid
+    would exceed 4 x ``budget`` points (many fields), ``budget`` points of a scrambled Sobol
+    sequence (seeded: the same every run) rounded up to a power of 2, plus the box's centre."""
+    if per_axis**lo.size <= 4 * budget:
+        axes = [
+            np.linspace(a, b, per_axis) if b > a else np.array([a])
+            for a, b in zip(lo, hi, strict=True)
+        ]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=-1)
+    from scipy.stats import qmc  # lazy: only the search needs scipy
+
+    unit = qmc.Sobol(lo.size, scramble=True, seed=0).random_base2(math.ceil(math.log2(budget)))
+    return np.vstack([0.5 * (lo + hi), lo + unit * (hi - lo)])
 
 
 def _boundary_on_segment(search: _Search, inside: np.ndarray, outside: np.ndarray, steps: int):
@@ -972,8 +981,9 @@ def suggest_design(
     Method: the changes are searched in relative units u_i = (x_i - x0_i) / scale_i
     (:func:`field_scale`) within the box ``ranges`` (default :func:`field_range`: +- 50 %),
     minimising |u|^2. A coarse grid over the box (``scan`` points per axis; default from a
-    budget of 729 designs for home_margin, 64 for stable_share, 8 for grasp_score) gives the
-    starts. For ``home_margin`` (smooth: min_i f_i with each f_i smooth in the design) scipy's
+    budget of 729 designs for home_margin, 64 for stable_share, 8 for grasp_score; where the grid
+    would exceed 4 x the budget, i.e. for many fields, a seeded Sobol sample of the budget) gives
+    the starts. For ``home_margin`` (smooth: min_i f_i with each f_i smooth in the design) scipy's
     SLSQP solves min |u|^2 s.t. f_i(u) / f10 >= target for i = 1..4, from params itself and from
     the three nearest feasible grid points; a converged point that misses the exact check by
     rounding is pulled onto the feasible side by bisection towards a feasible point. The other
@@ -1030,7 +1040,9 @@ def suggest_design(
         if isinstance(scan, bool) or not isinstance(scan, (int, np.integer)) or scan < 2:
             raise ValueError(f"scan (grid points per axis) must be an integer >= 2; got {scan!r}")
         per_axis = int(scan)
-    total = per_axis**d + (200 if measure == "home_margin" else 120)
+    budget = _SCAN_BUDGET[measure]
+    scan_size = per_axis**d if per_axis**d <= 4 * budget else 2 ** math.ceil(math.log2(budget)) + 1
+    total = scan_size + (200 if measure == "home_margin" else 120)
     search = _Search(params, names, measure, target, checked, follow_contacts, stop, progress,
                      total)  # fmt: skip
     lo = (np.array([box[n][0] for n in names]) - search.x0) / search.scale
@@ -1058,7 +1070,7 @@ def suggest_design(
             return finish(origin, Status.OK.value,
                           f"the design already reaches {measure} = {origin.value:.4g} >= "
                           f"{target:g}: nothing to change")  # fmt: skip
-        grid = _scan_grid(lo, hi, per_axis)
+        grid = _scan_grid(lo, hi, per_axis, budget)
         points = [search.point(u) for u in grid]
 
         def by_distance(candidates) -> list[_Point]:
@@ -1096,6 +1108,13 @@ def suggest_design(
         candidates = by_distance(candidates)
         if candidates:
             chosen = candidates[0]
+            # negligible changes (below 1e-4 of a field's scale: solver noise, or a field that
+            # does not matter) are put back to params' value if the design still reaches it
+            small = np.abs(chosen.u) < 1e-4
+            if np.any(small & (chosen.u != 0.0)):
+                tidy = search.point(np.where(small, 0.0, chosen.u))
+                if tidy.feasible:
+                    chosen = tidy
             changes = _changed_fields(params, chosen.design)
             return finish(
                 chosen,

@@ -433,6 +433,23 @@ def test_suggest_follows_contacts_and_respects_given_ranges() -> None:
     assert set(s.changes) == {"l3", "k4"}
 
 
+def test_suggest_over_many_fields() -> None:
+    """Twelve fields (the scan is then a Sobol sample, not a grid): the answer holds, moves only
+    those fields and the contacts that follow l2, l3, and tidies away negligible changes."""
+    names = ("l2", "l3", "a0", "a1", "a2", "b1", "b2", "c0", "c1", "c2", "delta7", "rocker_angle")
+    s = suggest_design(P, names, "home_margin", TARGET)
+    assert s.ok
+    assert set(s.changes) <= {*names, "k3", "k4"}
+    assert s.params.k3 == pytest.approx(s.params.l2 / 2.0) and s.params.k4 == pytest.approx(
+        s.params.l3 / 2.0
+    )
+    f = contact_forces(home_configuration(s.params), s.params)
+    assert bool(f.ok) and float(f.f.min()) >= TARGET
+    for name, (old, new) in s.changes.items():
+        assert abs(new - old) >= 1e-4 * dz.field_scale(P, name) * 0.999, name
+    assert s.distance <= suggest_design(P, DISTAL).distance + 1e-9  # its fields are a superset
+
+
 def test_a_suggestion_can_be_cancelled() -> None:
     flag = threading.Event()
     s = suggest_design(P, DISTAL, progress=lambda d, t: flag.set() if d >= 10 else None,
