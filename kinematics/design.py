@@ -346,6 +346,27 @@ def distal_ratio(params: SphericalFingerParams, q: object = None) -> DistalRatio
     )
 
 
+def _grasp_cases(objects: object) -> list[tuple[Any, dict[str, Any]]]:
+    """(object, close_hand options of that object) for every item: an object, a pair
+    (object, start) with start a preset name or a (3, 4) posture, or a mapping
+    {"object": obj, **close_hand options}."""
+    if isinstance(objects, (str, bytes)) or not isinstance(objects, Sequence):
+        raise ValueError(f"objects must be a sequence of objects to grasp; got {objects!r}")
+    cases = []
+    for i, item in enumerate(objects):
+        if isinstance(item, Mapping):
+            if "object" not in item:
+                raise ValueError(f"objects[{i}] is a mapping without an 'object' key: {item!r}")
+            cases.append((item["object"], {k: v for k, v in item.items() if k != "object"}))
+        elif isinstance(item, tuple) and len(item) == 2:
+            cases.append((item[0], {"start": item[1]}))
+        else:
+            cases.append((item, {}))
+    if not cases:
+        raise ValueError("objects must hold at least one object to grasp; got none")
+    return cases
+
+
 def grasp_score(
     params: SphericalFingerParams,
     objects: Sequence[Any],
@@ -353,14 +374,18 @@ def grasp_score(
     **close_options: Any,
 ) -> float:
     """Share of ``objects`` the hand holds: ``kinematics.grasp.close_hand(obj, hand).held``
-    (the Ferrari-Canny epsilon > 0 after the three fingers closed on it) with every finger of
-    the hand built to ``params``.
+    (the Ferrari-Canny epsilon > 0 after the three fingers closed on it, and the closing
+    physically valid) with every finger of the hand built to ``params``.
 
     Args:
-        params: the finger design.  objects: the objects (``kinematics.grasp`` shapes), >= 1.
+        params: the finger design.
+        objects: >= 1 items, each a ``kinematics.grasp`` object, a pair ``(object, start)``
+            (start: a preset name of ``kinematics.hand.GRASP_NAMES`` or a (3, 4) posture, rad),
+            or a mapping ``{"object": obj, **close_hand options}``.
         hand: a ``kinematics.hand.HandParams`` whose placement and stops are used (default
             ``HandParams()``); its ``finger`` is replaced by ``params``.
-        close_options: passed to ``close_hand`` (springs, f10, mu, steps).
+        close_options: passed to every ``close_hand`` call (springs, f10, mu, steps, start);
+            an item's own options take precedence.
 
     Raises:
         ValueError: no objects; the hand does not accept this finger (its joint box does not
@@ -368,9 +393,7 @@ def grasp_score(
             the fingers' start pose).
     """
     _check_params(params)
-    objects = list(objects)
-    if not objects:
-        raise ValueError("objects must hold at least one object to grasp; got none")
+    cases = _grasp_cases(objects)
     from kinematics import grasp  # lazy: the grasp closing is a module of its own (issue 8)
     from kinematics.hand import HandParams
 
@@ -378,7 +401,10 @@ def grasp_score(
     if not isinstance(base, HandParams):
         raise TypeError(f"hand must be a HandParams or None; got {type(base).__name__}")
     fitted = replace(base, finger=params)
-    held = [bool(grasp.close_hand(obj, hand=fitted, **close_options).held) for obj in objects]
+    held = [
+        bool(grasp.close_hand(obj, hand=fitted, **{**close_options, **own}).held)
+        for obj, own in cases
+    ]
     return float(sum(held)) / float(len(held))
 
 
@@ -403,7 +429,7 @@ _OPTIONS = {
     "stable_share": ("theta1", "theta7", "n"),
     "home_margin": ("q",),
     "distal_ratio": ("q",),
-    "grasp_score": ("objects", "hand", "springs", "f10", "mu", "steps"),
+    "grasp_score": ("objects", "hand", "springs", "f10", "mu", "steps", "start"),
 }
 
 
@@ -433,8 +459,9 @@ def _check_options(measure: str, options: Mapping[str, Any]) -> dict[str, Any]:
             if checked["q"].shape != (4,):
                 raise ValueError(f"q must have shape (4,); got {checked['q'].shape}")
     elif measure == "grasp_score":
-        if not options.get("objects"):
+        if "objects" not in options:
             raise ValueError("measure 'grasp_score' needs objects=[...] (at least one object)")
+        _grasp_cases(options["objects"])
         checked["objects"] = tuple(options["objects"])
     return checked
 
