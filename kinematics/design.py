@@ -348,8 +348,9 @@ def distal_ratio(params: SphericalFingerParams, q: object = None) -> DistalRatio
 
 def _grasp_cases(objects: object) -> list[tuple[Any, dict[str, Any]]]:
     """(object, close_hand options of that object) for every item: an object, a pair
-    (object, start) with start a preset name or a (3, 4) posture, or a mapping
-    {"object": obj, **close_hand options}."""
+    (object, start) with start a preset name or a (3, 4) posture, a mapping
+    {"object": obj, **close_hand options}, or a ``kinematics.grasp.GraspCase`` (its object,
+    start and f10)."""
     if isinstance(objects, (str, bytes)) or not isinstance(objects, Sequence):
         raise ValueError(f"objects must be a sequence of objects to grasp; got {objects!r}")
     cases = []
@@ -358,6 +359,8 @@ def _grasp_cases(objects: object) -> list[tuple[Any, dict[str, Any]]]:
             if "object" not in item:
                 raise ValueError(f"objects[{i}] is a mapping without an 'object' key: {item!r}")
             cases.append((item["object"], {k: v for k, v in item.items() if k != "object"}))
+        elif hasattr(item, "obj") and hasattr(item, "start") and hasattr(item, "f10"):
+            cases.append((item.obj, {"start": item.start, "f10": item.f10}))
         elif isinstance(item, tuple) and len(item) == 2:
             cases.append((item[0], {"start": item[1]}))
         else:
@@ -381,7 +384,8 @@ def grasp_score(
         params: the finger design.
         objects: >= 1 items, each a ``kinematics.grasp`` object, a pair ``(object, start)``
             (start: a preset name of ``kinematics.hand.GRASP_NAMES`` or a (3, 4) posture, rad),
-            or a mapping ``{"object": obj, **close_hand options}``.
+            a mapping ``{"object": obj, **close_hand options}``, or a
+            ``kinematics.grasp.GraspCase`` (e.g. ``GRASP_CASES.values()``: object, start, f10).
         hand: a ``kinematics.hand.HandParams`` whose placement and stops are used (default
             ``HandParams()``); its ``finger`` is replaced by ``params``.
         close_options: passed to every ``close_hand`` call (springs, f10, mu, steps, start);

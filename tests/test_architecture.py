@@ -21,9 +21,6 @@ FORBIDDEN = ("viser", "app", "yourdfpy", "websockets")
 LAZY_ONLY = {"trimesh": {"grasp.py": "from_file"}, "matplotlib": {"figures.py": None}}
 #: The one module allowed to use matplotlib (lazily, for writing figure files).
 MATPLOTLIB_ALLOWED = {"figures.py"}
-#: Modules allowed to use scipy, lazily (inside the functions that need it: importing the core
-#: still loads no scipy, which the fresh-interpreter test below checks).
-SCIPY_ALLOWED = {"design.py"}
 
 
 def _imported_modules(path: Path) -> list[tuple[int, str]]:
@@ -63,8 +60,6 @@ def _imports_by_function(path: Path) -> list[tuple[int, str, str | None]]:
 def test_kinematics_module_imports_no_gui(path: Path) -> None:
     for line, module, function in _imports_by_function(path):
         top = module.split(".")[0]
-        if top == "scipy" and path.name in SCIPY_ALLOWED:
-            continue
         assert top not in FORBIDDEN, f"{path.name}:{line} imports {module}"
         if top == "matplotlib":
             assert path.name in MATPLOTLIB_ALLOWED, f"{path.name}:{line} imports matplotlib"

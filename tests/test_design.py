@@ -519,17 +519,37 @@ def test_design_module_imports_scipy_only_when_it_searches() -> None:
 
 # ------------------------------------------------------------------------- grasp score
 def test_a_grasp_score_sweep_equals_close_hand_at_its_cells() -> None:
-    """grasp_score over a small sweep, recomputed with close_hand directly at random cells."""
-    grasp = pytest.importorskip(
-        "kinematics.grasp", reason="kinematics/grasp.py (issue 8's close_hand) is not merged yet"
-    )
+    """grasp_score over a small sweep of the distal four-bar on issue 8's documented cases,
+    recomputed with close_hand directly at random cells; Table 1's cell is the documented
+    outcome (every case held)."""
+    from kinematics.grasp import GRASP_CASES, close_hand
     from kinematics.hand import HandParams
 
-    objects = (grasp.Sphere((0.0, 0.0, 60.0), 25.0),)
-    xs, ys = np.array([13.18, 16.0]), np.array([38.0, 44.29])
-    sweep = design_sweep(P, "c2", xs, "a2", ys, "grasp_score", objects=objects, steps=40)
+    cases = tuple(GRASP_CASES.values())
+    xs, ys = np.array([13.175, 16.0]), np.array([38.0, 44.293])
+    sweep = design_sweep(P, "c2", xs, "a2", ys, "grasp_score", objects=cases)
+    assert np.all(sweep.ok)
+    assert sweep.values[0, 1] == np.mean([case.held for case in cases]) == 1.0
     for iy, ix in _random_cells(sweep, 2, seed=4):
         hand = HandParams(finger=SphericalFingerParams(c2=float(xs[ix]), a2=float(ys[iy])))
-        held = [bool(grasp.close_hand(o, hand=hand, steps=40).held) for o in objects]
-        assert sweep.ok[iy, ix]
+        held = [
+            bool(close_hand(case.obj, hand=hand, start=case.start, f10=case.f10).held)
+            for case in cases
+        ]
         assert sweep.values[iy, ix] == sum(held) / len(held)
+
+
+def test_grasp_score_takes_objects_with_their_own_settings() -> None:
+    from kinematics.grasp import GRASP_CASES, close_hand
+
+    case = GRASP_CASES["sphere"]
+    expected = float(close_hand(case.obj, start=case.start, f10=case.f10).held)
+    assert dz.grasp_score(P, [case]) == expected
+    assert dz.grasp_score(P, [{"object": case.obj, "start": case.start, "f10": case.f10}]) == (
+        expected
+    )
+    assert dz.grasp_score(P, [(case.obj, case.start)], f10=case.f10) == expected
+    with pytest.raises(ValueError, match="at least one object"):
+        dz.grasp_score(P, [])
+    with pytest.raises(ValueError, match="without an 'object' key"):
+        dz.grasp_score(P, [{"start": "neutral"}])

@@ -37,6 +37,7 @@ from kinematics.design import (  # noqa: E402
     design_sweep,
     distal_ratio,
     field_range,
+    grasp_score,
     home_margin,
     stable_share,
     suggest_design,
@@ -51,7 +52,7 @@ from kinematics.spherical_finger import (  # noqa: E402
     finger_model,
 )
 
-ROUNDS = 3
+ROUNDS = 5
 MAPS_PER_ROUND = 21
 TARGET = 0.05
 FIELDS = ("c2", "a2", "b2")
@@ -164,6 +165,7 @@ def findings(params, suggestion, sweep) -> None:
           f"{int((sweep.values > 0).sum())} of 441 cells hold somewhere")  # fmt: skip
     impossible = suggest_design(params, FIELDS, "home_margin", 1.0)
     print(f"  target 1.0: {impossible.status}: {impossible.reason}")
+    grasp_findings(params, suggestion.params)
     print("  one field at a time, home_margin >= 0.05 within the default ranges:")
     for name, kind in FIELD_KINDS.items():
         if kind == "category":
@@ -180,6 +182,40 @@ def findings(params, suggestion, sweep) -> None:
     for fields in (FIELDS, (*FIELDS, "lever_angle"), (*FIELDS, "a1", "b1", "c1")):
         at = suggest_design(params, fields, "home_margin", TARGET, q=cylindrical)
         print(f"  at finger 2's cylindrical pose over {fields}: {at.status}: {at.reason}")
+
+
+def grasp_findings(params, suggested) -> None:
+    """Grasp score on issue 8's documented cases (kinematics.grasp.GRASP_CASES)."""
+    from kinematics.grasp import GRASP_CASES, close_hand
+
+    cases = tuple(GRASP_CASES.values())
+    for label, p in (("Table 1", params), ("suggested", suggested)):
+        (score, cpu, wall) = timed(lambda p=p: grasp_score(p, cases))
+        print(f"  grasp score of {label} on {tuple(GRASP_CASES)}: {score:.3f} "
+              f"({cpu:.2f} s CPU, {wall:.2f} s wall)")  # fmt: skip
+        hand = HandParams(finger=p)
+        for name, case in GRASP_CASES.items():
+            g = close_hand(case.obj, hand=hand, start=case.start, f10=case.f10)
+            ejected = [c.ejections for c in g.fingers]
+            print(f"    {name}: held {g.held}, epsilon {g.epsilon:.4g}, {g.status}; ejections "
+                  f"{ejected}; {g.reason[:160]}")  # fmt: skip
+    xs = np.linspace(*field_range(params, "c2"), 5)
+    ys = np.linspace(*field_range(params, "a2"), 5)
+    sweep, cpu, wall = timed(
+        lambda: design_sweep(params, "c2", xs, "a2", ys, "grasp_score", objects=cases)
+    )
+    print(f"  grasp_score sweep c2 x a2, 5 x 5 ({cpu:.1f} s CPU, {wall:.1f} s wall, "
+          f"{wall / 25:.2f} s per design): rows a2 = {np.round(ys, 2).tolist()}, "
+          f"columns c2 = {np.round(xs, 2).tolist()}")  # fmt: skip
+    for iy in range(ys.size):
+        row = " ".join(
+            f"{v:5.2f}" if ok else "  -  "
+            for v, ok in zip(sweep.values[iy], sweep.ok[iy], strict=True)
+        )
+        print(f"    {row}")
+    bad = {str(r) for r in sweep.reasons[~sweep.ok]}
+    if bad:
+        print(f"    not ok: {sorted(bad)[:3]}")
 
 
 if __name__ == "__main__":
