@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from kinematics import _small_linalg as _linalg
 from kinematics._validation import as_finite_scalar, as_float_array
 from kinematics.hand import (
     FINGER_COUNT,
@@ -56,7 +57,7 @@ from kinematics.hand import (
 )
 from kinematics.interference import (
     INTERFERENCE_TOLERANCE_MM,
-    finger_interference,
+    _finger_interference_of,
     pose_interference,
 )
 from kinematics.link_shapes import CONTACT_LINKS, LINK_CAPSULES
@@ -989,13 +990,11 @@ _SEG_B = np.array([_NAMES.index(c[1]) for c in _CAPSULES])
 _RADII = np.array([c[2] for c in _CAPSULES])
 _END_POINTS = np.array(sorted(set(_SEG_A.tolist()) | set(_SEG_B.tolist())))
 _P9, _P11 = _NAMES.index("P9"), _NAMES.index("P11")
-#: the points asked of the model (C and P11 follow from theta1 and the palm)
-_MODEL_NAMES: tuple[str, ...] = tuple(n for n in _NAMES if n not in ("C", "P11"))
-_FROM_MODEL = np.array([_NAMES.index(n) for n in _MODEL_NAMES])
 _C, _O3, _O4, _O6, _O7, _TIP = (_NAMES.index(n) for n in ("C", "O3", "O4", "O6", "O7", "tip"))
 #: the named points that ride on the spherical 4R's coupler (theta2 turns them about C): the
 #: cranks' far ends O3, O4 and the phalanges; O2, O5 (and C) are fixed on the proximal link.
 _ON_COUPLER = np.array([_O3, _O4, _O6, _O7, _TIP])
+_ON_COUPLER_SET = frozenset(_ON_COUPLER.tolist())
 assert _P11 == len(_NAMES) - 1
 _MOVING = slice(0, _P11)
 #: sites in order (link 0 start, end, interior, link 1 start, ...): point index of the ends
@@ -1011,6 +1010,15 @@ _SITE_QUERY = np.array(
     ]
 )  # fmt: skip
 _SITE_ROWS = np.arange(_LINK_COUNT * _SITES)
+#: templates of :func:`_contact_sites`: each site's segment parameter (ends 0 and 1), validity
+#: and the weights of its point on the segment's ends (the interior rows are filled per pose)
+_SITE_S = np.tile(np.array([0.0, 1.0, 0.0]), _LINK_COUNT)
+_SITE_VALID = np.ones(_LINK_COUNT * _SITES, dtype=bool)
+_SITE_WEIGHTS = np.zeros((_LINK_COUNT * _SITES, len(_NAMES)))
+_SITE_WEIGHTS[_SITE_ROWS[0::3], _SEG_A] = 1.0
+_SITE_WEIGHTS[_SITE_ROWS[1::3], _SEG_B] = 1.0
+_INTERIOR_ROWS = _SITE_ROWS[2::3]
+_SITE_RADII = _RADII[_SITE_LINK]
 #: The phalanges' caps at the knuckle O7 are one sphere (same centre and radius): the distal
 #: phalanx's start site duplicates the intermediate's end site, so only the latter is ever a
 #: constraint (a contact at O7 is the intermediate's; two equal constraints would make the KKT
@@ -1034,6 +1042,7 @@ class _Evaluation:
     d0: float
     grad_d0: np.ndarray  # (4,)
     status: str
+    coupler_rate: np.ndarray | None = None  # (3,) w in H: the coupler's turn per unit theta2
     # contact sites (12 = 4 links x 3), filled when an object is given
     g: np.ndarray | None = None  # (12,) signed distance of the site's cap to the object, mm
     valid: np.ndarray | None = None  # (12,) bool: the interior site exists
@@ -1044,40 +1053,52 @@ class _Evaluation:
     frame: Any = None  # the _FingerFrame (for the structural second derivatives)
     obj: Any = None
     _site_hessians: dict = field(default_factory=dict)
-    _point_hessians: np.ndarray | None = None
+    _point_hessians: dict = field(default_factory=dict)
+    _rates: tuple | None = None
     _d0_exact: np.ndarray | None = None
 
-    def point_hessians(self) -> np.ndarray:
-        """``(n, 3, 4, 4)`` second derivatives of the named points, from the mechanism's
-        structure (exact but for the coupler's angular acceleration, a secant in theta2):
-        theta1 turns everything rigidly about the O1 axis e1; theta2 turns the 4R's coupler
-        (and what rides on it) about C with angular velocity w(theta2) (solved from the exact
-        theta2 columns of O3, O4, O6); theta6 and theta7 are hinges on the coupler along
-        a = O3 -> O4 (through O6 and O7)."""
-        if self._point_hessians is not None:
-            return self._point_hessians
+    def coupler_rates(self) -> tuple[np.ndarray, np.ndarray]:
+        """(w, dw/dtheta2) in H: the coupler's angular velocity per unit theta2 and its rate
+        (:meth:`FingerModel.coupler_acceleration`, cached per theta2 by the frame)."""
+        if self._rates is None:
+            fr = self.frame
+            w_dot = fr.coupler_acceleration(float(self.q[1]))
+            self._rates = (self.coupler_rate, fr._turn(float(self.q[0]) - fr._theta1_home) @ w_dot)
+        return self._rates
+
+    def point_hessian(self, i: int) -> np.ndarray:
+        """``(3, 4, 4)`` second derivatives of the named point i, from the mechanism's
+        structure (exact; the coupler's angular acceleration to ~1e-10): theta1 turns
+        everything rigidly about the O1 axis e1; theta2 turns the 4R's coupler (and what rides
+        on it) about C with angular velocity w(theta2); theta6 and theta7 are hinges on the
+        coupler along a = O3 -> O4 (through O6 and O7)."""
+        t = self._point_hessians.get(i)
+        if t is not None:
+            return t
         p, jac, fr = self.points, self.jacobians, self.frame
-        t = np.zeros((p.shape[0], 3, 4, 4))
-        w, w_dot = fr.coupler_rates(self)
-        a = p[_O4] - p[_O3]
-        a = a / np.linalg.norm(a)
-        sw, sa = _skew(w), _skew(a)
-        r = p[_ON_COUPLER] - p[_C]
-        t[_ON_COUPLER, :, 1, 1] = r @ (_skew(w_dot) + sw @ sw).T
-        mixed = np.matmul(sw, jac[_ON_COUPLER][:, :, 2:])  # (5, 3, 2): w x J_6, w x J_7
-        t[_ON_COUPLER, :, 1, 2:] = mixed
-        t[_ON_COUPLER, :, 2:, 1] = mixed
-        aa = sa @ sa
-        t[_O7, :, 2, 2] = aa @ (p[_O7] - p[_O6])
-        t[_TIP, :, 2, 2] = aa @ (p[_TIP] - p[_O6])
-        tail = aa @ (p[_TIP] - p[_O7])
-        t[_TIP, :, 2, 3] = t[_TIP, :, 3, 2] = t[_TIP, :, 3, 3] = tail
-        se = fr._axis_skew
-        t[_MOVING, :, 0, 0] = (p[_MOVING] - fr._o1) @ (se @ se).T
-        turned = np.matmul(se, jac[_MOVING][:, :, 1:])  # e1 x J_j
-        t[_MOVING, :, 0, 1:] = turned
-        t[_MOVING, :, 1:, 0] = turned
-        self._point_hessians = t
+        t = np.zeros((3, 4, 4))
+        if i in _ON_COUPLER_SET:
+            w, w_dot = self.coupler_rates()
+            sw = _skew(w)
+            t[:, 1, 1] = (_skew(w_dot) + sw @ sw) @ (p[i] - p[_C])
+            mixed = sw @ jac[i, :, 2:]  # (3, 2): w x J_6, w x J_7
+            t[:, 1, 2:] = mixed
+            t[:, 2:, 1] = mixed
+            if i == _O7 or i == _TIP:
+                a = p[_O4] - p[_O3]
+                sa = _skew(a / math.sqrt(float(a @ a)))
+                aa = sa @ sa
+                t[:, 2, 2] = aa @ (p[i] - p[_O6])
+                if i == _TIP:
+                    tail = aa @ (p[_TIP] - p[_O7])
+                    t[:, 2, 3] = t[:, 3, 2] = t[:, 3, 3] = tail
+        if i != _P11:
+            se = fr._axis_skew
+            t[:, 0, 0] = fr._axis_skew2 @ (p[i] - fr._o1)
+            turned = se @ jac[i, :, 1:]  # e1 x J_j
+            t[:, 0, 1:] = turned
+            t[:, 1:, 0] = turned
+        self._point_hessians[i] = t
         return t
 
     def site_hessian(self, i: int) -> np.ndarray:
@@ -1093,9 +1114,11 @@ class _Evaluation:
         m = -self.normals[i]
         x = (1.0 - s) * self.points[ia] + s * self.points[ib]
         jx = (1.0 - s) * self.jacobians[ia] + s * self.jacobians[ib]
-        th = self.point_hessians()
         phi_h = self.obj._phi_hessian(x[None, :])[0]
-        h = jx.T @ phi_h @ jx + np.einsum("k,kij->ij", m, (1.0 - s) * th[ia] + s * th[ib])
+        curvature = (1.0 - s) * self.point_hessian(ia) if s < 1.0 else 0.0
+        if s > 0.0:
+            curvature = curvature + s * self.point_hessian(ib)
+        h = jx.T @ phi_h @ jx + (m @ curvature.reshape(3, 16)).reshape(4, 4)
         if kind == 2:
             d = self.points[ib] - self.points[ia]
             g_ss = float(d @ phi_h @ d)
@@ -1134,37 +1157,27 @@ class _FingerFrame:
         self._axis_skew = np.array(
             [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
         )
+        self._axis_skew2 = self._axis_skew @ self._axis_skew
         self.limits = hand.joint_limits
         self._axis = axis
         self._theta1_home = float(self.model.home[0])
-        self._omegas: dict[float, np.ndarray] = {}  # theta2 -> w in the theta1-home frame
-        home_points = self.model.point_motion(self.model.home, ("P11", "C")).points
-        self._p11 = self.rotation @ home_points[0] + self.origin
-        self._c_home = self.rotation @ home_points[1] + self.origin
+        self._w_dots: dict[float, np.ndarray] = {}  # theta2 -> dw/dtheta2 at home theta1
+        self._frame = frame.copy()  # T_HB
         self._cache: dict[tuple[float, float, float], tuple] = {}
-        self.evaluations = 0  # point_motion calls (for the benchmark)
+        self.evaluations = 0  # model evaluations (point_jacobians calls, for the benchmark)
 
     def kinematics(self, q: np.ndarray) -> _Evaluation:
         key = (float(q[1]), float(q[2]), float(q[3]))
         base = self._cache.get(key)
         if base is None:
-            motion = self.model.point_motion(q, _MODEL_NAMES)
+            motion = self.model.point_jacobians(q, _NAMES, frame=self._frame)
             self.evaluations += 1
-            points = np.empty((len(_NAMES), 3))
-            jac = np.zeros((len(_NAMES), 3, 4))
-            points[_FROM_MODEL] = np.asarray(motion.points) @ self.rotation.T + self.origin
-            jac[_FROM_MODEL] = np.matmul(self.rotation, np.asarray(motion.jacobians))
-            # P11 is fixed on the palm; C (the sphere's centre, on the proximal link) turns about
-            # the O1 axis with theta1 alone, from its place at home
-            points[_P11] = self._p11
-            turn = self._turn(float(q[0]) - self._theta1_home)
-            points[_C] = (self._c_home - self._o1) @ turn.T + self._o1
-            jac[_C, :, 0] = self._axis_skew @ (points[_C] - self._o1)
-            base = (float(q[0]), points, jac, str(motion.status))
+            base = (float(q[0]), motion.points, motion.jacobians, motion.status,
+                    motion.coupler_rate)  # fmt: skip
             if len(self._cache) >= _ROT_CACHE:
                 self._cache.pop(next(iter(self._cache)))
             self._cache[key] = base
-        theta1, points, jac, status = base
+        theta1, points, jac, status, rate = base
         delta = float(q[0]) - theta1
         if delta != 0.0:
             c, s = math.cos(delta), math.sin(delta)
@@ -1175,10 +1188,13 @@ class _FingerFrame:
             points[_MOVING] = rel + self._o1
             jac[_MOVING, :, 1:] = np.matmul(turn, jac[_MOVING, :, 1:])
             jac[_MOVING, :, 0] = rel @ self._axis_skew.T  # a x (x - O1)
+            rate = turn @ rate
         diff = points[_P9] - points[_P11]
         d0 = math.sqrt(float(diff @ diff))
         grad = (diff / d0) @ jac[_P9]
-        return _Evaluation(np.array(q, dtype=float), points, jac, d0, grad, status)
+        ev = _Evaluation(np.array(q, dtype=float), points, jac, d0, grad, status)
+        ev.coupler_rate = rate
+        return ev
 
     def evaluate(self, q: np.ndarray, obj: _Object | None) -> _Evaluation:
         ev = self.kinematics(q)
@@ -1192,48 +1208,15 @@ class _FingerFrame:
         c, s = math.cos(angle), math.sin(angle)
         return self._axis_outer * (1.0 - c) + c * np.eye(3) + s * self._axis_skew
 
-    def _coupler_velocity(self, ev: _Evaluation) -> np.ndarray:
-        """w (3,) in H: the coupler's angular velocity per unit theta2, from the theta2
-        columns of O3, O4, O6 (each = w x (x - C)), by least squares (exact for the rigid
-        coupler)."""
-        rows, rhs = [], []
-        for i in (_O3, _O4, _O6):
-            r = ev.points[i] - ev.points[_C]
-            rows.append(np.array([[0.0, r[2], -r[1]], [-r[2], 0.0, r[0]], [r[1], -r[0], 0.0]]))
-            rhs.append(ev.jacobians[i, :, 1])
-        a, b = np.vstack(rows), np.concatenate(rhs)
-        return np.linalg.solve(a.T @ a, a.T @ b)
-
-    def _omega_home(self, theta2: float, ev: _Evaluation) -> np.ndarray:
-        """w (theta1-home frame) at theta2, from an evaluation at that theta2 (cached)."""
-        w_home = self._omegas.get(theta2)
-        if w_home is None:
-            w_home = self._turn(self._theta1_home - float(ev.q[0])) @ self._coupler_velocity(ev)
-            if len(self._omegas) >= 64:
-                self._omegas.pop(next(iter(self._omegas)))
-            self._omegas[theta2] = w_home
-        return w_home
-
-    def coupler_rates(self, ev: _Evaluation) -> tuple[np.ndarray, np.ndarray]:
-        """(w, dw/dtheta2) in H at the evaluation. w depends on theta2 alone (the 4R is driven
-        by theta2) and turns with theta1; dw/dtheta2 is the secant through the nearest other
-        theta2 evaluated (within 0.05 rad), else a difference over one more evaluation at
-        theta2 + 1e-6 rad. (It enters only the theta2-theta2 second derivatives.)"""
-        theta2 = float(ev.q[1])
-        w_home = self._omega_home(theta2, ev)
-        best, other = math.inf, None
-        for t in self._omegas:
-            gap = abs(t - theta2)
-            if 1e-7 <= gap < best and gap <= 0.05:
-                best, other = gap, t
-        if other is None:
-            probe = ev.q.copy()
-            probe[1] += 1e-6
-            other = float(probe[1])
-            self._omega_home(other, self.kinematics(probe))
-        w_dot_home = (w_home - self._omegas[other]) / (theta2 - other)
-        turn = self._turn(float(ev.q[0]) - self._theta1_home)
-        return turn @ w_home, turn @ w_dot_home
+    def coupler_acceleration(self, theta2: float) -> np.ndarray:
+        """dw/dtheta2 (3,) in H at home theta1 (cached per theta2)."""
+        w_dot = self._w_dots.get(theta2)
+        if w_dot is None:
+            w_dot = self.rotation @ self.model.coupler_acceleration(theta2)
+            if len(self._w_dots) >= 64:
+                self._w_dots.pop(next(iter(self._w_dots)))
+            self._w_dots[theta2] = w_dot
+        return w_dot
 
 
 def _d0_hessian_exact(ev: _Evaluation, frame: _FingerFrame) -> np.ndarray:
@@ -1274,19 +1257,17 @@ def _contact_sites(ev: _Evaluation, obj: _Object) -> None:
     s_i = obj._minimisers(a, b)
     query = np.concatenate([pts[_END_POINTS], a + s_i[:, None] * (b - a)])
     phi_q, closest_q, normal_q = obj._points(query)
-    s = np.zeros(_LINK_COUNT * _SITES)
-    s[1::3] = 1.0
+    s = _SITE_S.copy()
     s[2::3] = s_i
     phi = phi_q[_SITE_QUERY]
-    ends = np.minimum(phi[0::3], phi[1::3])
-    valid = np.ones(_LINK_COUNT * _SITES, dtype=bool)
-    valid[2::3] = (s_i > 0.0) & (s_i < 1.0) & (phi[2::3] < ends - 1e-12)
-    weights = np.zeros((_LINK_COUNT * _SITES, len(_NAMES)))
-    weights[_SITE_ROWS, _SEG_A[_SITE_LINK]] = 1.0 - s
-    weights[_SITE_ROWS, _SEG_B[_SITE_LINK]] += s
+    valid = _SITE_VALID.copy()
+    valid[2::3] = (s_i > 0.0) & (s_i < 1.0) & (phi[2::3] < np.minimum(phi[0::3], phi[1::3]) - 1e-12)
+    weights = _SITE_WEIGHTS.copy()  # the ends' rows are fixed; the interior points' vary
+    weights[_INTERIOR_ROWS, _SEG_A] = 1.0 - s_i
+    weights[_INTERIOR_ROWS, _SEG_B] = s_i
     j_site = (weights @ jac.reshape(len(_NAMES), 12)).reshape(-1, 3, 4)
     m = normal_q[_SITE_QUERY]
-    ev.g = phi - _RADII[_SITE_LINK]
+    ev.g = phi - _SITE_RADII
     ev.valid = valid
     ev.s = s
     ev.grad_g = np.matmul(m[:, None, :], j_site)[:, 0, :]
@@ -1338,10 +1319,22 @@ def _least_squares(rows: np.ndarray, b: np.ndarray) -> np.ndarray:
     if rows.shape[0] == 0:
         return np.zeros(0)
     gram = rows @ rows.T
+    if rows.shape[0] == 1:
+        if gram[0, 0] > 0.0:
+            return (rows @ b) / gram[0, 0]
+        return np.linalg.lstsq(rows.T, b, rcond=None)[0]
     try:
-        return np.linalg.solve(gram, rows @ b)
+        return _linalg.solve(gram, rows @ b)
     except np.linalg.LinAlgError:
         return np.linalg.lstsq(rows.T, b, rcond=None)[0]
+
+
+def _min_norm(rows: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The smallest dq with ``rows dq = c`` (rows of full rank; least squares otherwise)."""
+    try:
+        return rows.T @ _linalg.solve(rows @ rows.T, c)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(rows, c, rcond=None)[0]
 
 
 def _scale(b: np.ndarray, rows: np.ndarray, nu: np.ndarray) -> float:
@@ -1379,7 +1372,7 @@ class _Problem:
         self.f10 = f10
         self.limits = frame.limits
         self._hessian: tuple | None = None
-        self._last: _Evaluation | None = None  # the last Newton iterate (for secant updates)
+        self._k_diag = np.diag(self.k)
         self.hessian_refreshes = 0
 
     def evaluate(self, q: np.ndarray) -> _Evaluation:
@@ -1425,9 +1418,10 @@ class _Problem:
 
     def _lagrangian_hessian(self, q, ev, ids, nu, mode, force: bool = False) -> np.ndarray:
         """K + f10 H(d0) (force mode) - sum_i nu_i H(c_i): the sites' Hessians exact
-        (:meth:`_Evaluation.site_hessian`), d0's from differences of its exact gradient (kept
-        along the path by secant updates, refreshed beyond a joint distance)."""
-        h = np.diag(self.k)
+        (:meth:`_Evaluation.site_hessian`), d0's exact part at ``ev`` plus the remainder from
+        differences of its exact gradient (kept along the path, refreshed beyond a joint
+        distance or where Newton slows down)."""
+        h = self._k_diag.copy()
         weight_d0 = self.f10 if mode == _FORCE else 0.0
         for i, v in zip(ids, nu, strict=True):
             if i == "d0":
@@ -1465,8 +1459,6 @@ class _Problem:
         nu_kkt: np.ndarray | None = None
         h, h_ids = None, None
         ev = self.evaluate(q)
-        if self._last is not None:
-            self._secant_update(self._last, ev)
         for _ in range(_NEWTON_ITERATIONS):
             if ev.status in _UNASSEMBLED:
                 return None
@@ -1511,7 +1503,6 @@ class _Problem:
                         ids, nu, max(_MULTIPLIER_TOLERANCE, 10 * tol * scale)
                     )
                     if dropped is None:
-                        self._last = ev
                         state = self._state(q, ev, sites, limits, ids, nu, r_max / scale)
                         state.hessian = h if h_ids == ids else None
                         return state
@@ -1553,7 +1544,7 @@ class _Problem:
             kkt[:4, 4:] = -rows.T
             kkt[4:, :4] = rows
             try:
-                sol = np.linalg.solve(kkt, np.concatenate([-b, -c]))
+                sol = _linalg.solve(kkt, np.concatenate([-b, -c]))
             except np.linalg.LinAlgError:
                 return None
             dq = sol[:4]
@@ -1565,35 +1556,8 @@ class _Problem:
                 dq = dq * (_TRUST / step)
                 nu_kkt = None
             q = q + dq
-            old_ev, ev = ev, self.evaluate(q)
-            self._secant_update(old_ev, ev)
-            self._last = ev
+            ev = self.evaluate(q)
         return None
-
-    def _secant_update(self, old: _Evaluation, new: _Evaluation) -> None:
-        """Powell-symmetric-Broyden update of the cached Hessians of d0 and of every site with
-        the exact gradients at two nearby poses: each then satisfies the secant equation
-        H s = y along the step s, which keeps Newton superlinear between refreshes."""
-        if self._hessian is None:
-            return
-        s = new.q - old.q
-        ss = float(s @ s)
-        if not 1e-24 < ss < 0.04:
-            return
-        q_h, hd0, hg = self._hessian
-
-        def psb(h: np.ndarray, y: np.ndarray) -> np.ndarray:
-            r = y - h @ s  # (..., 4)
-            rs = r @ s
-            return (
-                h
-                + (r[..., :, None] * s + s[:, None] * r[..., None, :]) / ss
-                - (rs / ss**2)[..., None, None] * np.outer(s, s)
-            )
-
-        y = new.grad_d0 - old.grad_d0
-        y = y - 0.5 * (_d0_hessian_exact(new, self.frame) + _d0_hessian_exact(old, self.frame)) @ s
-        self._hessian = (q_h, psb(hd0, y), hg)
 
     def _most_violated(self, ev: _Evaluation, sites, limits):
         worst, which = -_FEASIBILITY_MM, None
@@ -1660,7 +1624,7 @@ class _Problem:
         rhs = np.zeros(4 + m)
         rhs[4] = 1.0  # d(d0 - target)/d target = -1 moves to the right-hand side
         try:
-            sol = np.linalg.solve(kkt, rhs)
+            sol = _linalg.solve(kkt, rhs)
         except np.linalg.LinAlgError:
             return np.zeros(4), {}
         if not np.all(np.isfinite(sol)):
@@ -1685,12 +1649,7 @@ class _Problem:
         rows = rows[keep]
         if rows.shape[0] >= 4:
             return math.inf, None
-        if rows.shape[0]:
-            _, sv, vt = np.linalg.svd(rows)
-            rank = int(np.sum(sv > 1e-10 * sv.max()))
-            basis = vt[rank:].T
-        else:
-            basis = np.eye(4)
+        basis = _linalg.null_space(rows)
         if basis.shape[1] == 0:
             return math.inf, None
         if fresh:
@@ -1701,7 +1660,7 @@ class _Problem:
         else:
             h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
         reduced = basis.T @ h @ basis
-        values, vectors = np.linalg.eigh(0.5 * (reduced + reduced.T))
+        values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
         direction = basis @ vectors[:, 0]
         direction = direction * (1.0 if direction[np.argmax(np.abs(direction))] > 0 else -1.0)
         return float(values[0]), direction
@@ -1756,17 +1715,12 @@ class _Problem:
                 continue
             ids, rows, c = self._rows(ev, sites, limits, mode, target)
             b = self.k * (q - self.rest) + (self.f10 * ev.grad_d0 if mode == _FORCE else 0.0)
-            nu, *_ = np.linalg.lstsq(rows.T, b, rcond=None) if len(ids) else (np.zeros(0),)
+            nu = _least_squares(rows, b)
             r = b - rows.T @ nu if len(ids) else b
-            if rows.shape[0]:
-                _, sv, vt = np.linalg.svd(rows)
-                rank = int(np.sum(sv > 1e-10 * sv.max()))
-                basis = vt[rank:].T
-            else:
-                basis = np.eye(4)
+            basis = _linalg.null_space(rows)
             h = self._lagrangian_hessian(q, ev, ids, nu, mode)
             reduced = basis.T @ h @ basis
-            values, vectors = np.linalg.eigh(0.5 * (reduced + reduced.T))
+            values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
             scale = max(float(np.abs(b).max()), 1e-12)
             if (np.all(values > 0.0) and float(np.abs(c).max() if len(c) else 0.0) < 1e-4
                     and float(np.abs(r).max()) < 1e-3 * scale):  # fmt: skip
@@ -1777,7 +1731,7 @@ class _Problem:
                         return state
                 return None
             modified = np.maximum(np.abs(values), 0.1 * scale_k)
-            dq_c = -np.linalg.lstsq(rows, c, rcond=None)[0] if len(ids) else np.zeros(4)
+            dq_c = -_min_norm(rows, c) if len(ids) else np.zeros(4)
             grad = basis.T @ (r + h @ dq_c)
             dz = -(vectors @ ((vectors.T @ grad) / modified))
             dq = dq_c + basis @ dz
@@ -1785,8 +1739,7 @@ class _Problem:
             if step > _TRUST:
                 dq = dq * (_TRUST / step)
             q = q + dq
-            old, ev = ev, self.evaluate(q)
-            self._secant_update(old, ev)
+            ev = self.evaluate(q)
         return None
 
     # -- SLSQP fallback -------------------------------------------------------------------------
@@ -2308,42 +2261,47 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True) -> 
                            start, alone)  # fmt: skip
 
 
-def _per_link(state: _State) -> dict:
-    ev = state.ev
-    f_sites = state.site_forces.reshape(_LINK_COUNT, _SITES)
-    forces = f_sites.sum(axis=1)
-    active = np.zeros(_LINK_COUNT * _SITES, dtype=bool)
-    active[list(state.sites)] = True
-    active = active.reshape(_LINK_COUNT, _SITES)
-    in_contact = active.any(axis=1)
-    out = {"forces": forces, "in_contact": in_contact, "site_forces": f_sites,
+def _per_link(rows: list[_State]) -> dict:
+    """Per row and link (arrays ``(n, 4, ...)``): the forces, contacts, distances and centres
+    of pressure of the closing's states."""
+    n = len(rows)
+    f_sites = np.array([st.site_forces for st in rows]).reshape(n, _LINK_COUNT, _SITES)
+    forces = f_sites.sum(axis=2)
+    active = np.zeros((n, _LINK_COUNT * _SITES), dtype=bool)
+    for r, st in enumerate(rows):
+        active[r, list(st.sites)] = True
+    active = active.reshape(n, _LINK_COUNT, _SITES)
+    out = {"forces": forces, "in_contact": active.any(axis=2), "site_forces": f_sites,
            "site_active": active}  # fmt: skip
-    if ev.g is None:
+    if rows[0].ev.g is None:
         out.update(
-            distances=np.full(_LINK_COUNT, np.inf), points=np.zeros((_LINK_COUNT, 3)),
-            normals=np.zeros((_LINK_COUNT, 3)), site_points=np.zeros((_LINK_COUNT, _SITES, 3)),
-            site_normals=np.zeros((_LINK_COUNT, _SITES, 3)),
-            site_parameters=np.tile(np.array([0.0, 1.0, np.nan]), (_LINK_COUNT, 1)),
+            distances=np.full((n, _LINK_COUNT), np.inf), points=np.zeros((n, _LINK_COUNT, 3)),
+            normals=np.zeros((n, _LINK_COUNT, 3)),
+            site_points=np.zeros((n, _LINK_COUNT, _SITES, 3)),
+            site_normals=np.zeros((n, _LINK_COUNT, _SITES, 3)),
+            site_parameters=np.tile(np.array([0.0, 1.0, np.nan]), (n, _LINK_COUNT, 1)),
         )  # fmt: skip
         return out
-    g = np.where(ev.valid, ev.g, np.inf).reshape(_LINK_COUNT, _SITES)
-    sp = ev.object_points.reshape(_LINK_COUNT, _SITES, 3)
-    sn = ev.normals.reshape(_LINK_COUNT, _SITES, 3)
-    points = np.zeros((_LINK_COUNT, 3))
-    normals = np.zeros((_LINK_COUNT, 3))
-    for k in range(_LINK_COUNT):
-        if forces[k] > 0.0:
-            w = f_sites[k] / forces[k]
-            points[k] = w @ sp[k]
-            resultant = f_sites[k] @ sn[k]
-            normals[k] = resultant / np.linalg.norm(resultant)
-        else:
-            active = [i % _SITES for i in state.sites if i // _SITES == k]
-            c = active[0] if active else int(np.argmin(g[k]))
-            points[k], normals[k] = sp[k, c], sn[k, c]
-    params = ev.s.reshape(_LINK_COUNT, _SITES).copy()
-    params[:, 2] = np.where(ev.valid.reshape(_LINK_COUNT, _SITES)[:, 2], params[:, 2], np.nan)
-    out.update(distances=g.min(axis=1), points=points, normals=normals, site_points=sp,
+    valid = np.array([st.ev.valid for st in rows]).reshape(n, _LINK_COUNT, _SITES)
+    g = np.where(valid, np.array([st.ev.g for st in rows]).reshape(n, _LINK_COUNT, _SITES), np.inf)
+    sp = np.array([st.ev.object_points for st in rows]).reshape(n, _LINK_COUNT, _SITES, 3)
+    sn = np.array([st.ev.normals for st in rows]).reshape(n, _LINK_COUNT, _SITES, 3)
+    points = np.zeros((n, _LINK_COUNT, 3))
+    normals = np.zeros((n, _LINK_COUNT, 3))
+    for r, st in enumerate(rows):
+        for k in range(_LINK_COUNT):
+            if forces[r, k] > 0.0:
+                w = f_sites[r, k] / forces[r, k]
+                points[r, k] = w @ sp[r, k]
+                resultant = f_sites[r, k] @ sn[r, k]
+                normals[r, k] = resultant / np.linalg.norm(resultant)
+            else:
+                sites = [i % _SITES for i in st.sites if i // _SITES == k]
+                c = sites[0] if sites else int(np.argmin(g[r, k]))
+                points[r, k], normals[r, k] = sp[r, k, c], sn[r, k, c]
+    params = np.array([st.ev.s for st in rows]).reshape(n, _LINK_COUNT, _SITES)
+    params[:, :, 2] = np.where(valid[:, :, 2], params[:, :, 2], np.nan)
+    out.update(distances=g.min(axis=2), points=points, normals=normals, site_points=sp,
                site_normals=sn, site_parameters=params)  # fmt: skip
     return out
 
@@ -2352,10 +2310,12 @@ def _closing_result(
     states, final, stop, status, reason, frame, obj, springs, f10, steps, start, alone=True
 ):
     rows = list(states) + ([final] if final is not None else [])
-    links = [_per_link(s) for s in rows]
+    links = _per_link(rows) if rows else {}
 
     def stack(key, shape):
-        return _read_only(np.array([d[key] for d in links]).reshape(len(rows), *shape))
+        if not rows:
+            return _read_only(np.zeros((0, *shape)))
+        return _read_only(links[key].reshape(len(rows), *shape))
 
     q = _read_only(np.array([s.q for s in rows]).reshape(len(rows), 4))
     in_contact = stack("in_contact", (_LINK_COUNT,))
@@ -2417,13 +2377,13 @@ def _final_interference(state: _State, frame: _FingerFrame, obj, alone: bool = T
     """Words for what makes the final pose impossible, or "": a link that carries no contact
     inside the object, or the finger in itself or the palm."""
     hand = frame.hand
+    geometry = finger_geometry(state.q, hand.finger)
     if alone:  # in a hand, the hand's check covers the finger with itself and the palm
-        result = finger_interference(state.q, hand, finger=frame.finger)
+        result = _finger_interference_of(geometry, hand, frame.finger)
         if result.interferes:
             return str(result.reason)
     if obj is None:
         return ""
-    geometry = finger_geometry(state.q, hand.finger)
     points = np.asarray(geometry.points) @ frame.rotation.T + frame.origin
     gaps = _capsule_gaps(points, obj)
     for n, (link, *_rest) in enumerate(_ALL_CAPSULES):

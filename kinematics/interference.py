@@ -723,12 +723,17 @@ def finger_interference(
     hand = _check_hand(params)
     finger = _check_finger(finger)
     q = as_float_array("q", q, (4,))
-    batch = q.shape[:-1]
-    geometry = finger_geometry(q.reshape(-1, 4), hand.finger)
+    return _finger_interference_of(finger_geometry(q, hand.finger), hand, finger)
+
+
+def _finger_interference_of(geometry, hand: HandParams, finger: int) -> InterferenceResult:
+    """:func:`finger_interference` from the finger's already computed
+    :class:`kinematics.spherical_finger.FingerGeometry` (frame B, batch shape ``(...)``)."""
+    batch = np.shape(geometry.d0)
     consts = _constants(hand)
     rotation, origin = consts.rotations[finger], consts.origins[finger]
-    points = np.asarray(geometry.points) @ rotation.T + origin  # (N, 25, 3) in H
-    start, end, radius = _capsule_arrays(points[:, None])
+    points = np.asarray(geometry.points).reshape(-1, len(POINT_NAMES), 3) @ rotation.T + origin
+    start, end, radius = _capsule_arrays(points[:, None])  # (N, 25, 3) in H
     values = _evaluate(
         start, end, radius,
         np.asarray(geometry.status).reshape(-1, 1),

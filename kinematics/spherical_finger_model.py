@@ -28,7 +28,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -529,6 +529,55 @@ class FingerModel:
             raise ValueError(f"names must be among {POINT_NAMES}; got {unknown}")
         q, (th1, th2, th6, th7) = _split_q(q)
         return _point_motion(self, q, th1, th2, th6, th7, names)
+
+    def point_jacobians(
+        self, q: object, names: tuple[str, ...] = POINT_NAMES, *, frame: object = None
+    ) -> PointJacobians:
+        """Positions and exact Jacobians of named points at one pose ``q (4,)``: the lean path
+        of sequential solvers (the grasp closing evaluates thousands of poses), the numbers of
+        :meth:`point_motion` for one pose without d0's gradient, the near-singular rules and
+        the reasons, plus the coupler's angular velocity; see :class:`PointJacobians`.
+
+        Args:
+            q: ``(4,)`` rad.   names: points of :data:`POINT_NAMES`.
+            frame: None (frame B) or a ``(4, 4)`` rigid transform T_XB: the results in frame X
+                (e.g. the palm frame H of :func:`kinematics.hand.base_frames`).
+
+        Raises:
+            ValueError: ``q`` is not one finite pose (4,), a name not in :data:`POINT_NAMES`,
+                or ``frame`` is not (4, 4).
+        """
+        names = tuple(names)
+        if not all(n in _MOTION_KIND for n in names):
+            unknown = [n for n in names if n not in _MOTION_KIND]
+            raise ValueError(f"names must be among {POINT_NAMES}; got {unknown}")
+        if not (isinstance(q, np.ndarray) and q.shape == (4,) and q.dtype == np.float64):
+            q = as_float_array("q", q, (4,))
+            if q.shape != (4,):
+                raise ValueError(f"q must be one pose (4,) rad; got shape {q.shape}")
+        t1, t2, t6, t7 = q.tolist()
+        if not math.isfinite(t1 + t2 + t6 + t7):
+            as_float_array("q", q, (4,))  # raises, naming the entry
+        rotation = origin = None
+        if frame is not None:
+            frame = np.asarray(frame, dtype=float)
+            if frame.shape != (4, 4):
+                raise ValueError(f"frame must be a (4, 4) transform; got shape {frame.shape}")
+            rotation, origin = frame[:3, :3], frame[:3, 3]
+        return _point_jacobians_one(self, t1, t2, t6, t7, names, rotation, origin)
+
+    def coupler_acceleration(self, theta2: float) -> np.ndarray:
+        """``(3,)`` rad/rad^2: d w / d theta2, the change per unit theta2 of the coupler's
+        angular velocity w per unit theta2 (:attr:`PointJacobians.coupler_rate`), in frame F
+        (= B at home theta1; turn it by theta1 - home about the O1 axis for frame B). The 4R
+        is driven by theta2 alone, so this is the second derivative of its motion: central
+        differences (+-1e-5 rad) of w, each exact (complex step of the 4R's closure), accurate
+        to ~1e-10."""
+        t2 = as_finite_scalar("theta2", theta2)
+        plus = _coupler_rate_f(self.constants, t2 + _COUPLER_STEP)
+        minus = _coupler_rate_f(self.constants, t2 - _COUPLER_STEP)
+        inv = 0.5 / _COUPLER_STEP
+        return np.array([(a - b) * inv for a, b in zip(plus, minus, strict=True)])
 
     def contact_forces(self, q: object, f10: float = 1.0) -> ContactForces:
         """Contact forces ``f = J^{-T} T^{-T} t`` with t = [f10, 0, 0, 0] (Eq 5), by virtual
@@ -1195,6 +1244,7 @@ __all__ = [
     "ContactForces",
     "FingerGeometry",
     "FingerModel",
+    "PointJacobians",
     "PointMotion",
     "StabilityMap",
     "Transmission",
@@ -1246,3 +1296,242 @@ def lever_angle_for_printed_home(params: SphericalFingerParams | None = None) ->
         if grad[0] < 0.0:
             return angle
     raise ValueError("no placement of P9 gives the printed d0 with a pulling, closing actuator")
+
+
+# --------------------------------------------------------------------------------------------
+# The lean one-pose path: points and Jacobians only (sequential solvers)
+# --------------------------------------------------------------------------------------------
+
+
+class PointJacobians(NamedTuple):
+    """Named points and their exact Jacobians at one pose (mm, rad), in frame B or the frame the
+    caller gives: the lean path of :meth:`FingerModel.point_jacobians` (no d0 gradient, no
+    near-singular rules, no reasons).
+
+    Attributes:
+        names: the points, in order.
+        points: ``(n, 3)`` mm.
+        jacobians: ``(n, 3, 4)`` mm/rad, d point / d q_j (the columns of
+            :class:`PointMotion`'s, to rounding).
+        coupler_rate: ``(3,)`` rad/rad: the angular velocity of the spherical 4R's coupler (and
+            of everything that rides on it: the phalanges) per unit theta2.
+        status: the geometry's status at an exact event (a :class:`Status` value: ok, singular,
+            outside_joint_limits or cannot_assemble; the rules of :class:`FingerGeometry` before
+            its near-singular ones, which this path does not evaluate).
+    """
+
+    names: tuple[str, ...]
+    points: np.ndarray
+    jacobians: np.ndarray
+    coupler_rate: np.ndarray
+    status: str
+
+
+#: How each named point moves with theta6 and theta7 (frame F; theta2 by complex step): fixed on
+#: the proximal link, on the coupler, on the intermediate phalanx (hinge O6 along y_c), on the
+#: distal phalanx (hinges O6 and O7), on the rocker (turns about the five-bar normal through P5
+#: as the RSSR closes), on the lever (about the normal through P2 as the five-bar closes), P10
+#: (the actuator's midpoint) and the palm point P11.
+_MOTION_KIND: dict[str, str] = {
+    **dict.fromkeys(("C", "V1", "O1", "P1", "P2", "O2", "O5"), "proximal"),
+    **dict.fromkeys(("O3", "O4", "O6", "P5", "P6", "S1", "S2"), "coupler"),
+    **dict.fromkeys(("O7", "S3"), "intermediate"),
+    **dict.fromkeys(("tip", "P8", "S4"), "distal"),
+    **dict.fromkeys(("P7", "P4"), "rocker"),
+    **dict.fromkeys(("P3", "P9"), "lever"),
+    "P10": "actuator",
+    "P11": "palm",
+}
+#: the moving named points of a chain, frame F (the proximal ones and P11 are handled apart)
+_IN_F: dict[str, Callable[[Chain], Vec]] = {
+    "O3": lambda ch: ch.four_bar.o3, "O4": lambda ch: ch.four_bar.o4,
+    "O6": lambda ch: ch.four_bar.p6, "P5": lambda ch: ch.four_bar.p6,
+    "P6": lambda ch: ch.four_bar.p6, "O7": lambda ch: ch.fingers.o7,
+    "tip": lambda ch: ch.fingers.tip, "P8": lambda ch: ch.fingers.p8, "S1": lambda ch: ch.s1,
+    "S2": lambda ch: ch.s2, "S3": lambda ch: ch.fingers.s3, "S4": lambda ch: ch.fingers.s4,
+    "P7": lambda ch: ch.rocker.p7, "P4": lambda ch: ch.rocker.p4, "P3": lambda ch: ch.lever.p3,
+    "P9": lambda ch: ch.lever.p9, "P10": lambda ch: ch.lever.p9,
+}  # fmt: skip
+
+
+def _point_jacobians_one(model: FingerModel, t1: float, t2: float, t6: float, t7: float,
+                         names: tuple[str, ...], rotation: np.ndarray | None = None,
+                         origin: np.ndarray | None = None) -> PointJacobians:  # fmt: skip
+    """The lean one-pose evaluation (frame ``rotation B + origin``; B when None).
+
+    One chain in Python complex numbers with theta2 perturbed by i h: its real part is the
+    pose, its imaginary part the theta2 columns. The theta6 and theta7 columns by
+    differentiating the two closures implicitly: theta6 and theta7 turn the phalanges about the
+    coupler's axis y_c (through O6, and O7), which moves P8; the RSSR then turns the rigid rocker
+    about the five-bar normal v through P5 at the rate s fixed by (P7 - P8) . (dP7 - dP8) = 0
+    with dP7 = s v x (P7 - P5), and the five-bar turns the lever about v through P2 at the rate
+    s' of (P3 - P4) . (dP3 - dP4) = 0 (the same numbers as the complex step of
+    :meth:`FingerModel.point_motion`, to rounding; a test compares them). theta1 turns the
+    whole finger about the O1 axis: its column is e_y x (x - P1) in B. Everything is gathered
+    in frame F in Python numbers, then turned to the output frame by one numpy product.
+    """
+    k = model.constants
+    inv = _INVERSE_STEP
+    ch = model._chain(t1, t2 + 1j * COMPLEX_STEP, t6, t7, PYTHON_COMPLEX)
+    four, fingers, plane, rocker, lever = ch.four_bar, ch.fingers, ch.plane, ch.rocker, ch.lever
+    yx, yy, yz = four.y_c[0].real, four.y_c[1].real, four.y_c[2].real
+    vx, vy, vz = plane.v[0].real, plane.v[1].real, plane.v[2].real
+    p6x, p6y, p6z = four.p6[0].real, four.p6[1].real, four.p6[2].real
+    o7x, o7y, o7z = fingers.o7[0].real, fingers.o7[1].real, fingers.o7[2].real
+    p1x, p1y, p1z = k.p1
+
+    def rate(rx, ry, rz, tx, ty, tz, mx, my, mz) -> float:  # s with r . (s t - m) = 0
+        den = rx * tx + ry * ty + rz * tz
+        num = rx * mx + ry * my + rz * mz
+        return num / den if den != 0.0 else (math.copysign(math.inf, num) if num else 0.0)
+
+    # dP8 / d(theta6, theta7): y_c x (P8 - O6), y_c x (P8 - O7)
+    x, y, z = fingers.p8[0].real, fingers.p8[1].real, fingers.p8[2].real
+    a, b, c = x - p6x, y - p6y, z - p6z
+    m6 = (yy * c - yz * b, yz * a - yx * c, yx * b - yy * a)
+    a, b, c = x - o7x, y - o7y, z - o7z
+    m7 = (yy * c - yz * b, yz * a - yx * c, yx * b - yy * a)
+    # the rocker's rates: rod P8 -> P7, tangent v x (P7 - P5)
+    px, py, pz = rocker.p7[0].real, rocker.p7[1].real, rocker.p7[2].real
+    rx, ry, rz = px - x, py - y, pz - z
+    a, b, c = px - p6x, py - p6y, pz - p6z
+    tx, ty, tz = vy * c - vz * b, vz * a - vx * c, vx * b - vy * a
+    s6 = rate(rx, ry, rz, tx, ty, tz, *m6)
+    s7 = rate(rx, ry, rz, tx, ty, tz, *m7)
+    # P4 moves by s v x (P4 - P5); the lever's rates: rod P4 -> P3, tangent v x (P3 - P2)
+    x, y, z = rocker.p4[0].real, rocker.p4[1].real, rocker.p4[2].real
+    a, b, c = x - p6x, y - p6y, z - p6z
+    ux, uy, uz = vy * c - vz * b, vz * a - vx * c, vx * b - vy * a
+    px, py, pz = lever.p3[0].real, lever.p3[1].real, lever.p3[2].real
+    rx, ry, rz = px - x, py - y, pz - z
+    a, b, c = px - p1x, py - p1y, pz - p1z
+    tx, ty, tz = vy * c - vz * b, vz * a - vx * c, vx * b - vy * a
+    l6 = rate(rx, ry, rz, tx, ty, tz, s6 * ux, s6 * uy, s6 * uz)
+    l7 = rate(rx, ry, rz, tx, ty, tz, s7 * ux, s7 * uy, s7 * uz)
+
+    # rows per name, frame F: the point relative to P1, its theta1 column e_y x (x - P1) (the
+    # turn about the O1 axis commutes with it), its theta2, theta6, theta7 columns
+    rows: list[tuple[float, ...]] = []
+    for name in names:
+        kind = _MOTION_KIND[name]
+        if kind == "proximal":
+            if name in ("C", "V1"):
+                rows.append((-p1x, -p1y, -p1z, -p1z, 0.0, p1x) + (0.0,) * 9)
+            elif name in ("O2", "O5"):
+                u = k.u2 if name == "O2" else k.u5
+                a, b, c = k.radius * u[0] - p1x, k.radius * u[1] - p1y, k.radius * u[2] - p1z
+                rows.append((a, b, c, c, 0.0, -a) + (0.0,) * 9)
+            else:
+                rows.append((0.0,) * 15)
+            continue
+        if kind == "palm":
+            rows.append((0.0,) * 15)  # replaced below (fixed on the palm)
+            continue
+        vec = _IN_F[name](ch)
+        x, y, z = vec[0].real, vec[1].real, vec[2].real
+        d2 = (vec[0].imag * inv, vec[1].imag * inv, vec[2].imag * inv)
+        if kind == "coupler":
+            cols = (0.0,) * 6
+        elif kind == "intermediate" or kind == "distal":
+            a, b, c = x - p6x, y - p6y, z - p6z
+            cols = (yy * c - yz * b, yz * a - yx * c, yx * b - yy * a)
+            if kind == "distal":
+                a, b, c = x - o7x, y - o7y, z - o7z
+                cols += (yy * c - yz * b, yz * a - yx * c, yx * b - yy * a)
+            else:
+                cols += (0.0, 0.0, 0.0)
+        else:  # rocker (about P5), lever (about P2; P10 from P9)
+            if kind == "rocker":
+                a, b, c, r6, r7 = x - p6x, y - p6y, z - p6z, s6, s7
+            else:
+                a, b, c, r6, r7 = x - p1x, y - p1y, z - p1z, l6, l7
+            tx, ty, tz = vy * c - vz * b, vz * a - vx * c, vx * b - vy * a
+            cols = (r6 * tx, r6 * ty, r6 * tz, r7 * tx, r7 * ty, r7 * tz)
+        a, b, c = x - p1x, y - p1y, z - p1z
+        rows.append((a, b, c, c, 0.0, -a, *d2, *cols))
+    rows.append((*_frame_rate(four), *(0.0,) * 12))  # the coupler's angular velocity
+
+    # to the output frame: x_out = M (x_F - P1) + M0 P1 + o, with M = R R_y(theta1 - home)
+    delta = t1 - k.theta1_home
+    cd, sd = math.cos(delta), math.sin(delta)
+    turn_t = np.array(((cd, 0.0, -sd), (0.0, 1.0, 0.0), (sd, 0.0, cd)))  # R_y(delta)^T
+    rotation_t, o1, p11_out = _placement(model, rotation, origin)
+    out = np.array(rows).reshape(-1, 5, 3) @ (turn_t if rotation_t is None else turn_t @ rotation_t)
+    n = len(names)
+    points = out[:n, 0] + o1
+    jacobians = out[:n, 1:].transpose(0, 2, 1).copy()
+    for i, name in enumerate(names):
+        if name == "P11":
+            points[i] = p11_out
+            jacobians[i] = 0.0
+        elif name == "P10":
+            points[i] = 0.5 * (points[i] + p11_out)
+            jacobians[i] *= 0.5
+    return PointJacobians(names, points, jacobians, out[n, 0], _status_one(t2, ch))
+
+
+_PLACEMENTS: dict = {}
+
+
+def _placement(model: FingerModel, rotation, origin) -> tuple:
+    """(R^T contiguous or None, O1 and P11 in the output frame) for a model and an output frame
+    ``x = R x_B + origin`` (cached: a sequential solver asks for the same frame every time)."""
+    key = (id(model), None if rotation is None else (rotation.tobytes(), origin.tobytes()))
+    cached = _PLACEMENTS.get(key)
+    if cached is None or cached[0] is not model:
+        k = model.constants
+        p1, p11 = np.array(k.p1), np.array(k.p11)
+        if rotation is None:
+            cached = (model, None, p1, p11)
+        else:
+            r = np.array(rotation, dtype=float)
+            o = np.array(origin, dtype=float)
+            cached = (model, np.ascontiguousarray(r.T), r @ p1 + o, r @ p11 + o)
+        if len(_PLACEMENTS) >= 64:
+            _PLACEMENTS.pop(next(iter(_PLACEMENTS)))
+        _PLACEMENTS[key] = cached
+    return cached[1:]
+
+
+def _status_one(t2: float, chain: Chain) -> str:
+    """The geometry's exact rules (:func:`_geometry_rules`, first failing rule wins) at one
+    pose, on the real parts of a chain."""
+    four, plane, rocker, lever = chain.four_bar, chain.plane, chain.rocker, chain.lever
+    rssr_disc, five_disc = rocker.discriminant.real, lever.discriminant.real
+    if abs(four.mode_margin.real) < MODE_CHANGE_TOLERANCE:
+        return Status.SINGULAR.value
+    if _wrap(float(t2)) > 0.0:
+        return Status.OUTSIDE_JOINT_LIMITS.value
+    if rssr_disc < 0.0 or five_disc < 0.0:
+        return Status.CANNOT_ASSEMBLE.value
+    if (
+        root_margin(rssr_disc, rocker.r2.real) < DEAD_POINT_TOLERANCE
+        or root_margin(five_disc, lever.r2.real) < DEAD_POINT_TOLERANCE
+        or plane.plane_margin.real < PLANE_TOLERANCE
+    ):
+        return Status.SINGULAR.value
+    return Status.OK.value
+
+
+#: the theta2 step (rad) of :meth:`FingerModel.coupler_acceleration`'s central differences.
+_COUPLER_STEP: float = 1.0e-5
+
+
+def _coupler_rate_f(k: loops.FingerConstants, theta2: float) -> tuple[float, float, float]:
+    """w (frame F) at theta2: the spherical 4R's coupler frame by complex step,
+    w = 1/2 sum_i e_i x de_i/dtheta2."""
+    return _frame_rate(loops.spherical_four_bar(theta2 + 1j * COMPLEX_STEP, k, PYTHON_COMPLEX))
+
+
+def _frame_rate(four: loops.SphericalFourBar) -> tuple[float, float, float]:
+    """The coupler's angular velocity per unit theta2 from a 4R closed at theta2 + i h (frame
+    F): w = 1/2 sum_i e_i x de_i over its frame's axes (exact for a rigid frame)."""
+    inv = _INVERSE_STEP
+    wx = wy = wz = 0.0
+    for axis in (four.x_c, four.y_c, four.z_c):
+        ex, ey, ez = axis[0].real, axis[1].real, axis[2].real
+        dx, dy, dz = axis[0].imag * inv, axis[1].imag * inv, axis[2].imag * inv
+        wx += ey * dz - ez * dy
+        wy += ez * dx - ex * dz
+        wz += ex * dy - ey * dx
+    return (0.5 * wx, 0.5 * wy, 0.5 * wz)

@@ -20,6 +20,7 @@ from kinematics import spherical_finger_loops as loops
 from kinematics import spherical_finger_params as sfp
 from kinematics.spherical_finger import (
     LEVER_ANGLE_PRINTED_HOME,
+    POINT_NAMES,
     SphericalFingerParams,
     actuator_length,
     actuator_torques,
@@ -399,6 +400,78 @@ def test_point_motion_matches_the_geometry_and_central_differences(seed: int) ->
         assert str(batch.status[i]) == str(one.status)
     with pytest.raises(ValueError, match="names must be among"):
         model.point_motion(HOME, ("Q9",))
+
+
+@pytest.mark.parametrize(
+    "params",
+    [P, SphericalFingerParams(p8_side="palmar"), SphericalFingerParams(rssr_assembly="crossed"),
+     SphericalFingerParams(rocker_angle=0.4, lever_angle=1.2)],
+)  # fmt: skip
+def test_the_lean_point_jacobians_are_point_motion_s(params) -> None:
+    """point_jacobians (one complex evaluation, theta6 and theta7 columns by differentiating the
+    RSSR and five-bar closures implicitly) gives point_motion's points and Jacobians (three
+    complex-step evaluations) over random poses and designs, in frame B and in a palm frame;
+    the assembly status is the geometry's where an exact rule decides it."""
+    model = finger_model(params)
+    rng = np.random.default_rng(5)
+    frame = np.eye(4)
+    frame[:3, :3] = _rotation_about([0.3, -0.5, 0.8], 1.1)
+    frame[:3, 3] = (10.0, -20.0, 5.0)
+    checked = 0
+    for pose in model.home + rng.uniform(-0.6, 0.6, (60, 4)):
+        full = model.point_motion(pose)
+        lean = model.point_jacobians(pose)
+        status = str(full.status)
+        if status in ("ok", "near_singular"):
+            assert lean.status == "ok"
+        else:
+            assert lean.status == status
+        if status in ("cannot_assemble", "outside_joint_limits"):
+            continue
+        checked += 1
+        scale = float(np.abs(full.jacobians).max())
+        np.testing.assert_allclose(lean.points, full.points, atol=1e-12)
+        np.testing.assert_allclose(lean.jacobians, full.jacobians, atol=1e-13 * scale)
+        placed = model.point_jacobians(pose, ("O7", "P9", "P11", "C"), frame=frame)
+        rot, origin = frame[:3, :3], frame[:3, 3]
+        for i, name in enumerate(placed.names):
+            k = POINT_NAMES.index(name)
+            np.testing.assert_allclose(placed.points[i], rot @ full.points[k] + origin, atol=1e-12)
+            np.testing.assert_allclose(placed.jacobians[i], rot @ full.jacobians[k], atol=1e-12)
+    assert checked > 40
+    with pytest.raises(ValueError, match="names must be among"):
+        model.point_jacobians(HOME, ("Q9",))
+    with pytest.raises(ValueError, match="q must"):
+        model.point_jacobians(np.zeros((2, 4)))
+    with pytest.raises(ValueError, match="finite"):
+        model.point_jacobians([0.0, math.nan, 0.0, 0.0])
+
+
+def _rotation_about(axis, angle: float) -> np.ndarray:
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * k @ k
+
+
+def test_the_coupler_rate_and_its_derivative_are_the_coupler_frame_s_motion() -> None:
+    """w from point_jacobians: the coupler frame of finger_geometry turns as dR/dtheta2 =
+    [w]x R (central differences); its rate coupler_acceleration: central differences of w."""
+    model = finger_model(P)
+    rng = np.random.default_rng(8)
+    for pose in HOME + rng.uniform(-0.5, 0.5, (8, 4)):
+        w = model.point_jacobians(pose, ("O7",)).coupler_rate
+        d_frame = _central(lambda x: finger_geometry(x).frame("coupler")[:3, :3], pose, 1)
+        rot = finger_geometry(pose).frame("coupler")[:3, :3]
+        skew = d_frame @ rot.T
+        np.testing.assert_allclose(skew, -skew.T, atol=1e-8)
+        np.testing.assert_allclose([skew[2, 1], skew[0, 2], skew[1, 0]], w, atol=1e-8)
+        # frame F is B at home theta1: the rate of w there, by differences of w itself
+        at_home = pose.copy()
+        at_home[0] = HOME[0]
+        numeric = _central(
+            lambda x: model.point_jacobians(x, ("O7",)).coupler_rate, at_home, 1, step=1e-4
+        )
+        np.testing.assert_allclose(model.coupler_acceleration(pose[1]), numeric, atol=1e-7)
 
 
 def test_the_caller_s_arrays_stay_writable() -> None:
