@@ -34,7 +34,7 @@ import numpy as np
 
 from kinematics import spherical_finger_loops as loops
 from kinematics._validation import as_finite_scalar, as_float_array
-from kinematics.spherical_4r import MODE_CHANGE_TOLERANCE, _theta3_from_u4, _theta5_from_u4
+from kinematics.spherical_4r import MODE_CHANGE_TOLERANCE, _theta3_from_u4
 from kinematics.spherical_finger_loops import (
     DEAD_POINT_TOLERANCE,
     NUMPY,
@@ -488,6 +488,8 @@ class FingerModel:
         Never raises for a finite pose; ``ValueError`` for a wrong shape or a NaN/inf entry.
         """
         q, (th1, th2, th6, th7) = _split_q(q)
+        if q.size <= 4 * SMALL_BATCH:
+            return _geometry_small(self, q)
         return _geometry(self, q, th1, th2, th6, th7)
 
     def pose_status(self, q: object) -> tuple[np.ndarray, np.ndarray]:
@@ -584,6 +586,8 @@ class FingerModel:
         work; see :func:`kinematics.spherical_finger.contact_forces`."""
         f10 = as_finite_scalar("f10", f10)
         q, (th1, th2, th6, th7) = _split_q(q)
+        if q.ndim > 1 and q.size <= 4 * SMALL_BATCH:
+            return _forces_small(self, q, f10)
         der = _kinetostatics(self, th1, th2, th6, th7)
         return _forces(q, der, f10)
 
@@ -718,6 +722,42 @@ def _unit_array(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
+#: The points of :data:`POINT_NAMES` that move with the proximal frame F, in the order of the
+#: vectors :func:`_geometry` stacks (P10 and P11 follow from P9 and the palm).
+_MOVING_POINTS: tuple[str, ...] = (
+    "C", "O1", "O2", "O3", "O4", "O5", "O6", "O7", "P3", "P4", "P7", "P8", "P9", "S1", "S2", "S3",
+    "S4", "tip",
+)  # fmt: skip
+_ALIASES = {"P1": "O1", "P2": "O1", "P5": "O6", "P6": "O6", "V1": "C"}
+#: per name of POINT_NAMES, its row in the stacked points (P10, P11 appended last)
+_POINT_ROWS = np.array(
+    [(*_MOVING_POINTS, "P10", "P11").index(_ALIASES.get(name, name)) for name in POINT_NAMES]
+)
+#: the links whose frame axes come from the chain (frame F), their origin points
+_AXIS_LINKS: tuple[str, ...] = (
+    "proximal", "crank_1", "crank_2", "coupler", "intermediate", "distal", "cross_1", "cross_6",
+    "lever", "five_bar_coupler", "rocker", "rssr_rod",
+)  # fmt: skip
+_AXIS_LINK_ROWS = np.array([LINK_NAMES.index(n) for n in _AXIS_LINKS])
+_LINK_ORIGINS = np.array(
+    [
+        POINT_NAMES.index(o)
+        for o in ("C", "C", "C", "P6", "O6", "O7", "P1", "P6", "P2", "P3", "P5", "P7")
+    ]
+)
+_CONTACT_ROWS = np.array([POINT_NAMES.index(n) for n in ("S1", "S2", "S3", "S4")])
+
+
+def _stack_vectors(vecs: list[Vec], shape: tuple[int, ...]) -> np.ndarray:
+    """``(*shape, n, 3)`` from n component tuples (numbers or arrays broadcastable to shape)."""
+    out = np.empty((*shape, len(vecs), 3))
+    for i, vec in enumerate(vecs):
+        out[..., i, 0] = vec[0]
+        out[..., i, 1] = vec[1]
+        out[..., i, 2] = vec[2]
+    return out
+
+
 def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
     p, k = model.params, model.constants
     shape = q.shape[:-1]
@@ -725,89 +765,88 @@ def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
     four, fingers, plane, rocker, lever = (
         chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
     )  # fmt: skip
-    arr = loops.as_array
 
-    delta = th1 - k.theta1_home
-    cd, sd = np.cos(delta), np.sin(delta)
-    px, _, pz = k.p1
-
-    def base(vec: Vec) -> np.ndarray:  # F -> B: turn by theta1 - home about the O1 axis
-        rx, rz = vec[0] - px, vec[2] - pz
-        return arr((cd * rx + sd * rz + px, vec[1], -sd * rx + cd * rz + pz), shape)
-
-    def base_direction(vec: Vec) -> np.ndarray:
-        return arr((cd * vec[0] + sd * vec[2], vec[1], -sd * vec[0] + cd * vec[2]), shape)
-
-    zero = (0.0, 0.0, 0.0)
-    o2 = loops.scale(k.radius, k.u2)
-    o5 = loops.scale(k.radius, k.u5)
-    p11_b = np.broadcast_to(np.array(k.p11), (*shape, 3))
-    p9_b = base(lever.p9)
-    named = {
-        "C": base(zero), "O1": base(k.p1), "O2": base(o2), "O3": base(four.o3),
-        "O4": base(four.o4), "O5": base(o5), "O6": base(four.p6), "O7": base(fingers.o7),
-        "P3": base(lever.p3), "P4": base(rocker.p4), "P7": base(rocker.p7),
-        "P8": base(fingers.p8), "P9": p9_b, "P10": 0.5 * (p9_b + p11_b), "P11": p11_b,
-        "S1": base(chain.s1), "S2": base(chain.s2), "S3": base(fingers.s3),
-        "S4": base(fingers.s4), "tip": base(fingers.tip),
-    }  # fmt: skip
-    named.update(P1=named["O1"], P2=named["O1"], P5=named["O6"], P6=named["O6"], V1=named["C"])
-    points = np.stack([named[name] for name in POINT_NAMES], axis=-2)
-
-    n1, n2 = loops.crank_normals(four, k)
-    normals = np.stack([base_direction(n) for n in (n1, n2, fingers.n_int, fingers.n_d)], axis=-2)
-    contact_points = points[..., [POINT_NAMES.index(n) for n in ("S1", "S2", "S3", "S4")], :]
-
-    # Link frames: axes in F (turned to B), origins from the base-frame points.
+    # Every vector of frame F the geometry needs, stacked once: the moving points, the contact
+    # normals and the link frames' axes; then turned to B in one product (by theta1 - home
+    # about the O1 axis, +y through P1).
     v = plane.v
-    crank1 = loops.crank_frame(k.u2, four.u3, k.alpha)
-    crank2 = loops.crank_frame(k.u5, four.u4, k.alpha)
     rod = loops.unit(sub(fingers.p8, rocker.p7), NUMPY)
     rod_y = loops.unit(sub(v, loops.scale(dot(v, rod), rod)), NUMPY)
     coupler5 = loops.unit(sub(rocker.p4, lever.p3), NUMPY)
     ex, ey, ez = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
-    axes_f = {
-        "proximal": (ex, ey, ez),
-        "crank_1": crank1,
-        "crank_2": crank2,
-        "coupler": (four.x_c, four.y_c, four.z_c),
-        "intermediate": (fingers.n_int, four.y_c, fingers.e_int),
-        "distal": (fingers.n_d, four.y_c, fingers.e_d),
-        "cross_1": (cross(v, k.c_hat1), v, k.c_hat1),
-        "cross_6": (cross(v, four.z_c), v, four.z_c),
-        "lever": (lever.e3, v, cross(lever.e3, v)),
-        "five_bar_coupler": (coupler5, v, cross(coupler5, v)),
-        "rocker": (rocker.e7, v, cross(rocker.e7, v)),
-        "rssr_rod": (rod, rod_y, cross(rod, rod_y)),
-    }
-    origins = {
-        "proximal": "C", "crank_1": "C", "crank_2": "C", "coupler": "P6",
-        "intermediate": "O6", "distal": "O7", "cross_1": "P1", "cross_6": "P6",
-        "lever": "P2", "five_bar_coupler": "P3", "rocker": "P5", "rssr_rod": "P7",
+    axes = (
+        (ex, ey, ez),
+        loops.crank_frame(k.u2, four.u3, k.alpha),
+        loops.crank_frame(k.u5, four.u4, k.alpha),
+        (four.x_c, four.y_c, four.z_c),
+        (fingers.n_int, four.y_c, fingers.e_int),
+        (fingers.n_d, four.y_c, fingers.e_d),
+        (cross(v, k.c_hat1), v, k.c_hat1),
+        (cross(v, four.z_c), v, four.z_c),
+        (lever.e3, v, cross(lever.e3, v)),
+        (coupler5, v, cross(coupler5, v)),
+        (rocker.e7, v, cross(rocker.e7, v)),
+        (rod, rod_y, cross(rod, rod_y)),
+    )  # in the order of _AXIS_LINKS
+    n1, n2 = loops.crank_normals(four, k)
+    p1 = k.p1
+    moving = {
+        "C": (0.0, 0.0, 0.0), "O1": p1, "O2": loops.scale(k.radius, k.u2), "O3": four.o3,
+        "O4": four.o4, "O5": loops.scale(k.radius, k.u5), "O6": four.p6, "O7": fingers.o7,
+        "P3": lever.p3, "P4": rocker.p4, "P7": rocker.p7, "P8": fingers.p8, "P9": lever.p9,
+        "S1": chain.s1, "S2": chain.s2, "S3": fingers.s3, "S4": fingers.s4, "tip": fingers.tip,
     }  # fmt: skip
+    count = len(_MOVING_POINTS)
+    vecs = [sub(moving[name], p1) for name in _MOVING_POINTS]
+    vecs += [n1, n2, fingers.n_int, fingers.n_d]
+    vecs += [axis for triad in axes for axis in triad]
+    stacked = _stack_vectors(vecs, shape)  # (..., m, 3) in F (points relative to P1)
+    delta = np.asarray(th1 - k.theta1_home)[..., None]
+    cd, sd = np.cos(delta), np.sin(delta)
+    x, z = stacked[..., 0], stacked[..., 2]
+    turned = np.empty_like(stacked)
+    turned[..., 0] = cd * x + sd * z
+    turned[..., 1] = stacked[..., 1]
+    turned[..., 2] = -sd * x + cd * z
+    turned[..., :count, :] += np.array(p1)
+
+    p11_b = np.broadcast_to(np.array(k.p11), (*shape, 3))
+    p9_b = turned[..., _MOVING_POINTS.index("P9"), :]
+    extra = np.stack(np.broadcast_arrays(0.5 * (p9_b + p11_b), p11_b), axis=-2)
+    all_points = np.concatenate([turned[..., :count, :], extra], axis=-2)
+    points = all_points[..., _POINT_ROWS, :]
+    normals = turned[..., count : count + 4, :]
+    contact_points = points[..., _CONTACT_ROWS, :]
+
+    # Link frames: axes as columns (turned to B), origins from the base-frame points.
     frames = np.zeros((*shape, len(LINK_NAMES), 4, 4))
     frames[..., 3, 3] = 1.0
-    act = _unit_array(named["P9"] - named["P11"])
-    act_y = _unit_array(np.array([0.0, 1.0, 0.0]) - act[..., 1:2] * act)
-    for index, name in enumerate(LINK_NAMES):
-        if name == "palm":
-            frames[..., index, :3, :3] = np.eye(3)
-        elif name == "actuator_cylinder":
-            frames[..., index, :, :] = _frame(act, act_y, np.cross(act, act_y), named["P11"])
-        elif name == "actuator_rod":
-            frames[..., index, :, :] = _frame(-act, act_y, np.cross(-act, act_y), named["P9"])
-        else:
-            for column, axis in enumerate(axes_f[name]):
-                frames[..., index, :3, column] = base_direction(axis)
-            frames[..., index, :3, 3] = named[origins[name]]
+    link_axes = turned[..., count + 4 :, :].reshape(*shape, len(_AXIS_LINKS), 3, 3)
+    frames[..., _AXIS_LINK_ROWS, :3, :3] = np.swapaxes(link_axes, -1, -2)
+    frames[..., _AXIS_LINK_ROWS, :3, 3:] = points[..., _LINK_ORIGINS, :, None]
+    frames[..., LINK_NAMES.index("palm"), :3, :3] = np.eye(3)
+    act = p9_b - p11_b
+    act = act / np.sqrt(np.sum(act * act, axis=-1, keepdims=True))
+    act_y = np.array([0.0, 1.0, 0.0]) - act[..., 1:2] * act
+    act_y = act_y / np.sqrt(np.sum(act_y * act_y, axis=-1, keepdims=True))
+    ax, ay, az = act[..., 0], act[..., 1], act[..., 2]
+    bx, by, bz = act_y[..., 0], act_y[..., 1], act_y[..., 2]
+    act_z = np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+    for name, sign, origin in (("actuator_cylinder", 1.0, p11_b), ("actuator_rod", -1.0, p9_b)):
+        frame = frames[..., LINK_NAMES.index(name), :, :]
+        frame[..., :3, 0] = sign * act
+        frame[..., :3, 1] = act_y
+        frame[..., :3, 2] = sign * act_z
+        frame[..., :3, 3] = origin
 
-    u4_r2 = (dot(four.u4, k.x2), dot(four.u4, k.y2), dot(four.u4, k.z2))
-    u4_r2 = arr(u4_r2, np.shape(th2))
+    u4_r2 = loops.as_array(
+        (dot(four.u4, k.x2), dot(four.u4, k.y2), dot(four.u4, k.z2)), np.shape(th2)
+    )
     c_hat6 = four.z_c
     normal = cross(four.p6, k.p1)
     angles = {
         "theta3": _theta3_from_u4(np.asarray(th2), p.alpha, u4_r2),
-        "theta5": _theta5_from_u4(p.eta, u4_r2),
+        "theta5": _theta5(p.eta, u4_r2),
         "psi1": np.arctan2(dot(cross(ey, v), k.c_hat1), dot(ey, v)),
         "psi6": np.arctan2(dot(cross(four.y_c, v), c_hat6), dot(four.y_c, v)),
         "v1": np.pi - np.arctan2(np.sqrt(dot(normal, normal)), dot(k.p1, four.p6)),
@@ -830,7 +869,8 @@ def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
     return FingerGeometry(
         q=_read_only(q), points=_read_only(points), contact_points=_read_only(contact_points),
         contact_directions=_read_only(normals), link_frames=_read_only(frames),
-        fingertip=_read_only(named["tip"]), d0=_read_only(d0), passive_angles=angles,
+        fingertip=_read_only(points[..., POINT_NAMES.index("tip"), :]), d0=_read_only(d0),
+        passive_angles=angles,
         transmission=Transmission(_read_only(dead), _read_only(five), _read_only(rssr)),
         loop_residuals={n: _read_only(v) for n, v in residuals.items()},
         max_residual=_read_only(max_residual),
@@ -839,59 +879,313 @@ def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
     )  # fmt: skip
 
 
+def _theta5(eta: float, u4: np.ndarray) -> np.ndarray:
+    """theta5 (:func:`kinematics.spherical_4r._theta5_from_u4`) with the ground's directions
+    u2 = (0, 0, -1), u5 = (0, sin eta, -cos eta) of frame R2 written out."""
+    s, c = math.sin(eta), math.cos(eta)
+    # w2: u2 without its u5 component, unit; w4 likewise for u4
+    w2 = np.array([0.0, -c * s, -1.0 + c * c])
+    w2 = w2 / math.sqrt(float(w2 @ w2))
+    along = s * u4[..., 1] - c * u4[..., 2]
+    w4y = u4[..., 1] - along * s
+    w4z = u4[..., 2] + along * c
+    w4x = u4[..., 0]
+    # (w2 x w4) . u5 and w4 . w2
+    cy = w2[2] * w4x
+    cz = -w2[1] * w4x
+    return np.arctan2(cy * s - cz * c, w4y * w2[1] + w4z * w2[2])
+
+
+#: The closures :func:`_residuals` re-checks, per loop: distances |a b| - length (a length
+#: names a design field, R the sphere's radius, 2rho the eta-chord, d0 the actuator length, 0 a
+#: coincidence) and plane offsets (a - origin) . normal (v the five-bar plane's normal, y the
+#: coupler's axis y_c, o1 the O1 axis).
+_RESIDUAL_DISTANCES: tuple[tuple[str, str, str, object], ...] = (
+    ("sphere", "O2", "C", "R"), ("sphere", "O3", "C", "R"), ("sphere", "O4", "C", "R"),
+    ("sphere", "O5", "C", "R"),
+    ("spherical_4r", "O2", "O3", "l1"), ("spherical_4r", "O4", "O5", "l1"),
+    ("spherical_4r", "O3", "O4", "2rho"), ("spherical_4r", "O2", "O5", "2rho"),
+    ("five_bar", "P2", "P3", "a1"), ("five_bar", "P3", "P4", "b1"),
+    ("five_bar", "P5", "P4", "c1"), ("five_bar", "P1", "P2", 0),
+    ("rssr", "P5", "P7", "a2"), ("rssr", "P7", "P8", "b2"), ("rssr", "O7", "P8", "c2"),
+    ("phalanges", "O6", "O7", "l2"), ("phalanges", "O7", "tip", "l3"),
+    ("phalanges", "O6", "P5", 0), ("phalanges", "O6", "P6", 0),
+    ("actuator", "O1", "P9", "a0"), ("actuator", "O1", "P11", "c0"),
+    ("actuator", "P9", "P11", "d0"),
+    ("joints", "P1", "O1", 0),
+)  # fmt: skip
+_RESIDUAL_PLANES: tuple[tuple[str, str, str, str], ...] = (
+    ("five_bar", "P3", "C", "v"), ("five_bar", "P4", "C", "v"), ("five_bar", "P1", "C", "v"),
+    ("five_bar", "P6", "C", "v"), ("rssr", "P7", "C", "v"), ("rssr", "P8", "O6", "y"),
+    ("phalanges", "O7", "O6", "y"), ("phalanges", "tip", "O6", "y"),
+    ("actuator", "P11", "O1", "o1"), ("actuator", "C", "O1", "o1"),
+    ("joints", "O5", "O2", "o1"),  # minus 2 rho: O2 and O5 on the O1 axis, 2 rho apart
+)  # fmt: skip
+_RESIDUAL_GROUPS = ("sphere", "spherical_4r", "five_bar", "rssr", "phalanges", "actuator", "joints")
+#: |P6 O3| = |P6 O4| (spherical 4R) and the midpoints (O2 + O5)/2 = P1, (O3 + O4)/2 = P6
+#: (joints) are appended to the distances as extra columns
+_EXTRA_PAIRS = (("P6", "O3"), ("P6", "O4"))
+
+
+def _index(names) -> np.ndarray:
+    return np.array([POINT_NAMES.index(n) for n in names])
+
+
+_RD_A = _index([a for _, a, _, _ in _RESIDUAL_DISTANCES] + [a for a, _ in _EXTRA_PAIRS])
+_RD_B = _index([b for _, _, b, _ in _RESIDUAL_DISTANCES] + [b for _, b in _EXTRA_PAIRS])
+_RP_A = _index([a for _, a, _, _ in _RESIDUAL_PLANES])
+_RP_O = _index([o for _, _, o, _ in _RESIDUAL_PLANES])
+_RP_NORMAL = np.array([("v", "y", "o1").index(n) for *_rest, n in _RESIDUAL_PLANES])
+_MID_A = _index(("O2", "O3"))
+_MID_B = _index(("O5", "O4"))
+_MID_AT = _index(("P1", "P6"))
+
+
+def _group_order() -> tuple[np.ndarray, np.ndarray]:
+    """Columns of :func:`_residuals`'s terms (distances, plane offsets, |P6 O3| - |P6 O4|, the
+    two midpoints) sorted by loop, and where each loop starts (for ``np.maximum.reduceat``)."""
+    groups = [r[0] for r in _RESIDUAL_DISTANCES] + [r[0] for r in _RESIDUAL_PLANES]
+    groups += ["spherical_4r", "joints", "joints"]
+    order = sorted(range(len(groups)), key=lambda i: _RESIDUAL_GROUPS.index(groups[i]))
+    ordered = [groups[i] for i in order]
+    return np.array(order), np.array([ordered.index(g) for g in _RESIDUAL_GROUPS])
+
+
+_RESIDUAL_ORDER, _RESIDUAL_STARTS = _group_order()
+
+
 def _residuals(pts: np.ndarray, frames: np.ndarray, d0: np.ndarray, params, k) -> dict:
-    """Largest closure violation per loop, mm, recomputed from the named points."""
-    p = {name: pts[..., i, :] for i, name in enumerate(POINT_NAMES)}
-    proximal = frames[..., LINK_NAMES.index("proximal"), :3, :]
-    y_c = frames[..., LINK_NAMES.index("coupler"), :3, 1]
-    v = frames[..., LINK_NAMES.index("lever"), :3, 1]  # five-bar plane normal
+    """Largest closure violation per loop, mm, recomputed from the named points (the table
+    above: every distance, plane offset and midpoint in one product each)."""
+    rho = k.half_eta_chord
+    named = {"R": k.radius, "2rho": 2.0 * rho, 0: 0.0, "d0": 0.0}
+    expected = [named[n] if n in named else getattr(params, n) for *_r, n in _RESIDUAL_DISTANCES]
+    n = len(_RESIDUAL_DISTANCES)
+    diff = pts[..., _RD_A, :] - pts[..., _RD_B, :]
+    dist = np.sqrt(np.sum(diff * diff, axis=-1))
+    normals = frames[..., :3, 1][..., _RESIDUAL_NORMAL_LINKS, :]  # v, y_c, the O1 axis
+    offsets = np.sum((pts[..., _RP_A, :] - pts[..., _RP_O, :]) * normals[..., _RP_NORMAL, :], -1)
+    mid = 0.5 * (pts[..., _MID_A, :] + pts[..., _MID_B, :]) - pts[..., _MID_AT, :]
+    terms = np.concatenate(
+        [dist[..., :n] - np.array(expected), offsets,
+         (dist[..., n] - dist[..., n + 1])[..., None], np.sqrt(np.sum(mid * mid, axis=-1))],
+        axis=-1,
+    )  # fmt: skip
+    terms[..., _D0_COLUMN] -= d0
+    terms[..., n + len(_RESIDUAL_PLANES) - 1] -= 2.0 * rho  # (O5 - O2) . e_O1 = 2 rho
+    worst = np.maximum.reduceat(np.abs(terms[..., _RESIDUAL_ORDER]), _RESIDUAL_STARTS, axis=-1)
+    return {group: worst[..., i] for i, group in enumerate(_RESIDUAL_GROUPS)}
 
-    def dist(a: str, b: str) -> np.ndarray:
-        return np.linalg.norm(p[a] - p[b], axis=-1)
 
-    def worst(*values: np.ndarray) -> np.ndarray:
-        return np.max(np.abs(np.stack(np.broadcast_arrays(*values), axis=-1)), axis=-1)
+_D0_COLUMN = [r[3] for r in _RESIDUAL_DISTANCES].index("d0")
+_RESIDUAL_NORMAL_LINKS = np.array([LINK_NAMES.index(n) for n in ("lever", "coupler", "proximal")])
 
-    def plane_offset(name: str, origin: str, normal: np.ndarray) -> np.ndarray:
-        return np.sum((p[name] - p[origin]) * normal, axis=-1)
 
-    radius, rho = k.radius, k.half_eta_chord
-    sphere = worst(*(dist(n, "C") - radius for n in ("O2", "O3", "O4", "O5")))
-    spherical = worst(
-        dist("O2", "O3") - params.l1, dist("O4", "O5") - params.l1,
-        dist("O3", "O4") - 2.0 * rho, dist("O2", "O5") - 2.0 * rho,
-        dist("P6", "O3") - dist("P6", "O4"),
+#: Batches of at most this many poses are evaluated pose by pose in Python numbers (the
+#: app's three fingers, a solver's one pose): numpy's per-call overhead would dominate there.
+#: The two paths give the same numbers to rounding (tested).
+SMALL_BATCH: int = 8
+
+
+def _geometry_one(model: FingerModel, t1: float, t2: float, t6: float, t7: float):
+    """Every output of :func:`_geometry` at one pose, in Python numbers: (a flat list of the
+    floats in the order :func:`_geometry_small` reads them, status, reason). The same
+    construction as :func:`_geometry`, vector by vector."""
+    p, k = model.params, model.constants
+    m = PYTHON
+    chain = model._chain(t1, t2, t6, t7, m)
+    four, fingers, plane, rocker, lever = (
+        chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
     )  # fmt: skip
-    five_bar = worst(
-        dist("P2", "P3") - params.a1, dist("P3", "P4") - params.b1,
-        dist("P5", "P4") - params.c1, dist("P1", "P2"),
-        plane_offset("P3", "C", v), plane_offset("P4", "C", v),
-        plane_offset("P1", "C", v), plane_offset("P6", "C", v),
+    v = plane.v
+    rod = loops.unit(sub(fingers.p8, rocker.p7), m)
+    rod_y = loops.unit(sub(v, loops.scale(dot(v, rod), rod)), m)
+    coupler5 = loops.unit(sub(rocker.p4, lever.p3), m)
+    ex, ey, ez = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+    axes = (
+        (ex, ey, ez),
+        loops.crank_frame(k.u2, four.u3, k.alpha),
+        loops.crank_frame(k.u5, four.u4, k.alpha),
+        (four.x_c, four.y_c, four.z_c),
+        (fingers.n_int, four.y_c, fingers.e_int),
+        (fingers.n_d, four.y_c, fingers.e_d),
+        (cross(v, k.c_hat1), v, k.c_hat1),
+        (cross(v, four.z_c), v, four.z_c),
+        (lever.e3, v, cross(lever.e3, v)),
+        (coupler5, v, cross(coupler5, v)),
+        (rocker.e7, v, cross(rocker.e7, v)),
+        (rod, rod_y, cross(rod, rod_y)),
+    )  # in the order of _AXIS_LINKS
+    n1, n2 = loops.crank_normals(four, k)
+    px, py, pz = k.p1
+    delta = t1 - k.theta1_home
+    cd, sd = math.cos(delta), math.sin(delta)
+    named = {}
+    for name, (x, y, z) in zip(_MOVING_POINTS, (
+        (0.0, 0.0, 0.0), k.p1, loops.scale(k.radius, k.u2), four.o3, four.o4,
+        loops.scale(k.radius, k.u5), four.p6, fingers.o7, lever.p3, rocker.p4, rocker.p7,
+        fingers.p8, lever.p9, chain.s1, chain.s2, fingers.s3, fingers.s4, fingers.tip,
+    ), strict=True):  # fmt: skip
+        rx, ry, rz = x - px, y - py, z - pz
+        named[name] = (cd * rx + sd * rz + px, ry + py, -sd * rx + cd * rz + pz)
+    p9, p11 = named["P9"], k.p11
+    named["P10"] = (0.5 * (p9[0] + p11[0]), 0.5 * (p9[1] + p11[1]), 0.5 * (p9[2] + p11[2]))
+    named["P11"] = p11
+    points = [named[name] for name in _POINT_SOURCES]
+    out = [c for point in points for c in point]
+    for x, y, z in (n1, n2, fingers.n_int, fingers.n_d):
+        out += (cd * x + sd * z, y, -sd * x + cd * z)
+
+    frames: list = [None] * len(LINK_NAMES)
+    for row, triad, origin in zip(_AXIS_LINK_ROWS_LIST, axes, _LINK_ORIGINS_LIST, strict=True):
+        (ax, ay, az), (bx, by, bz), (cx, cy, cz) = triad
+        o = points[origin]
+        frames[row] = (
+            cd * ax + sd * az, cd * bx + sd * bz, cd * cx + sd * cz, o[0],
+            ay, by, cy, o[1],
+            -sd * ax + cd * az, -sd * bx + cd * bz, -sd * cx + cd * cz, o[2],
+        )  # fmt: skip
+    frames[_PALM_ROW] = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+    act = loops.unit(sub(p9, p11), m)
+    act_y = loops.unit((-act[1] * act[0], 1.0 - act[1] * act[1], -act[1] * act[2]), m)
+    act_z = cross(act, act_y)
+    for row, sign, o in ((_CYLINDER_ROW, 1.0, p11), (_ROD_ROW, -1.0, p9)):
+        frames[row] = tuple(
+            c for i in range(3) for c in (sign * act[i], act_y[i], sign * act_z[i], o[i])
+        )
+    for frame in frames:
+        out += frame
+        out += (0.0, 0.0, 0.0, 1.0)
+
+    u4 = four.u4
+    ux, uy, uz = dot(u4, k.x2), dot(u4, k.y2), dot(u4, k.z2)
+    s2, c2 = math.sin(t2), math.cos(t2)
+    sa, ca = math.sin(p.alpha), math.cos(p.alpha)
+    c_hat6 = four.z_c
+    normal = cross(four.p6, k.p1)
+    atan2 = math.atan2
+    margins, discriminants = _margins(chain, _real_part)
+    transmission = _transmission(chain, k, m)
+    out += (
+        chain.d0,
+        atan2(-(c2 * ux + s2 * uy), ca * (-s2 * ux + c2 * uy) + sa * uz),  # theta3
+        _theta5_one(p.eta, ux, uy, uz),
+        atan2(dot(cross(ey, v), k.c_hat1), dot(ey, v)),  # psi1
+        atan2(dot(cross(four.y_c, v), c_hat6), dot(four.y_c, v)),  # psi6
+        math.pi - atan2(math.sqrt(dot(normal, normal)), dot(k.p1, four.p6)),  # v1
+        atan2(dot(lever.e3, plane.w1), dot(lever.e3, k.c_hat1)),  # psi2
+        atan2(dot(rocker.e7, plane.w6), dot(rocker.e7, c_hat6)),  # psi5
+        *(margins[n] for n in _MARGIN_NAMES), *transmission,
+        *_residuals_one(points, frames, chain.d0, p, k),
     )  # fmt: skip
-    rssr = worst(
-        dist("P5", "P7") - params.a2, dist("P7", "P8") - params.b2,
-        dist("O7", "P8") - params.c2, plane_offset("P7", "C", v),
-        plane_offset("P8", "O6", y_c),
+    status, reason = _apply_rules(
+        (), _geometry_rules(t2, margins, discriminants) + _near_singular_rules(transmission)
+    )
+    return out, status.item(), reason.item()
+
+
+_ANGLE_NAMES = ("theta3", "theta5", "psi1", "psi6", "v1", "psi2", "psi5")
+_MARGIN_NAMES = ("mode", "plane", "rssr", "five_bar")
+_POINT_SOURCES = tuple(_ALIASES.get(name, name) for name in POINT_NAMES)
+_AXIS_LINK_ROWS_LIST = _AXIS_LINK_ROWS.tolist()
+_LINK_ORIGINS_LIST = _LINK_ORIGINS.tolist()
+_PALM_ROW = LINK_NAMES.index("palm")
+_CYLINDER_ROW = LINK_NAMES.index("actuator_cylinder")
+_ROD_ROW = LINK_NAMES.index("actuator_rod")
+
+
+def _theta5_one(eta: float, ux: float, uy: float, uz: float) -> float:
+    """:func:`_theta5` at one pose, in Python numbers."""
+    s, c = math.sin(eta), math.cos(eta)
+    w2y, w2z = -c * s, -1.0 + c * c
+    norm = math.sqrt(w2y * w2y + w2z * w2z)
+    w2y, w2z = w2y / norm, w2z / norm
+    along = s * uy - c * uz
+    w4y, w4z = uy - along * s, uz + along * c
+    return math.atan2(w2z * ux * s + w2y * ux * c, w4y * w2y + w4z * w2z)
+
+
+def _residuals_one(points: list, frames: list, d0: float, params, k) -> list[float]:
+    """:func:`_residuals` at one pose, in Python numbers (the same table; ``frames`` rows of
+    12 numbers, the 3 x 4 top of each frame): the largest violation per loop, in the order of
+    :data:`_RESIDUAL_GROUPS`."""
+    rho = k.half_eta_chord
+    named = {"R": k.radius, "2rho": 2.0 * rho, 0: 0.0, "d0": d0}
+    sqrt = math.sqrt
+
+    def dist(a: int, b: int) -> float:
+        pa, pb = points[a], points[b]
+        x, y, z = pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]
+        return sqrt(x * x + y * y + z * z)
+
+    normals = [(frames[link][1], frames[link][5], frames[link][9]) for link in _NORMAL_LINKS]
+    terms: dict[str, list[float]] = {group: [] for group in _RESIDUAL_GROUPS}
+    for group, a, b, length in _RD_LIST:
+        value = named[length] if length in named else getattr(params, length)
+        terms[group].append(abs(dist(a, b) - value))
+    for group, a, o, n, shift in _RP_LIST:
+        pa, po, nv = points[a], points[o], normals[n]
+        offset = (pa[0] - po[0]) * nv[0] + (pa[1] - po[1]) * nv[1] + (pa[2] - po[2]) * nv[2]
+        terms[group].append(abs(offset - shift * rho))
+    a3, b3, a4, b4 = _P6_PAIRS
+    terms["spherical_4r"].append(abs(dist(a3, b3) - dist(a4, b4)))
+    for a, b, at in _MID_LIST:
+        pa, pb, pt = points[a], points[b], points[at]
+        x, y, z = (0.5 * (pa[i] + pb[i]) - pt[i] for i in range(3))
+        terms["joints"].append(sqrt(x * x + y * y + z * z))
+    return [max(terms[group]) for group in _RESIDUAL_GROUPS]
+
+
+_RD_LIST = [
+    (r[0], int(a), int(b), r[3]) for r, a, b in zip(_RESIDUAL_DISTANCES, _RD_A, _RD_B, strict=False)
+]
+#: plane offsets at one pose: (loop, point, origin, normal, multiple of rho to subtract)
+_RP_LIST = [
+    (r[0], int(a), int(o), int(n), 2.0 if r == ("joints", "O5", "O2", "o1") else 0.0)
+    for r, a, o, n in zip(_RESIDUAL_PLANES, _RP_A, _RP_O, _RP_NORMAL, strict=True)
+]
+_P6_PAIRS = tuple(int(x) for x in (_RD_A[-2], _RD_B[-2], _RD_A[-1], _RD_B[-1]))
+_MID_LIST = [tuple(int(x) for x in t) for t in zip(_MID_A, _MID_B, _MID_AT, strict=True)]
+_NORMAL_LINKS = _RESIDUAL_NORMAL_LINKS.tolist()
+
+
+def _geometry_small(model: FingerModel, q: np.ndarray) -> FingerGeometry:
+    """:func:`_geometry` for a small batch, pose by pose in Python numbers."""
+    shape = q.shape[:-1]
+    ones = [_geometry_one(model, *row) for row in q.reshape(-1, 4).tolist()]
+    flat = np.array([one[0] for one in ones]).T.copy()  # (floats, poses): each field a view
+    flat.setflags(write=False)  # the fields are read-only views of it
+    n_points, n_links = len(POINT_NAMES), len(LINK_NAMES)
+    offset = 0
+
+    def take(count: int, tail: tuple[int, ...] = ()) -> np.ndarray:
+        nonlocal offset
+        block = flat[offset : offset + count]
+        offset += count
+        if count == 1:
+            return block[0].reshape(shape)
+        return np.moveaxis(block, 0, -1).reshape((*shape, *tail))
+
+    points = take(3 * n_points, (n_points, 3))
+    normals = take(12, (4, 3))
+    frames = take(16 * n_links, (n_links, 4, 4))
+    d0 = take(1)
+    angles = {name: take(1) for name in _ANGLE_NAMES}
+    margins = {name: take(1) for name in _MARGIN_NAMES}
+    transmission = Transmission(take(1), take(1), take(1))
+    residuals = {name: take(1) for name in _RESIDUAL_GROUPS}
+    status = np.array([one[1] for one in ones], dtype="<U20").reshape(shape)
+    reason = np.array([one[2] for one in ones], dtype=object).reshape(shape)
+    return FingerGeometry(
+        q=_read_only(q), points=_read_only(points),
+        contact_points=_read_only(points[..., _CONTACT_ROWS, :]),
+        contact_directions=_read_only(normals),
+        link_frames=_read_only(frames),
+        fingertip=_read_only(points[..., POINT_NAMES.index("tip"), :]),
+        d0=d0, passive_angles=angles, transmission=transmission, loop_residuals=residuals,
+        max_residual=_read_only(np.max(np.stack(list(residuals.values()), axis=-1), axis=-1)),
+        margins=margins, status=_read_only(status), reason=_read_only(reason.astype(str)),
     )  # fmt: skip
-    phalanges = worst(
-        dist("O6", "O7") - params.l2, dist("O7", "tip") - params.l3,
-        plane_offset("O7", "O6", y_c), plane_offset("tip", "O6", y_c),
-        dist("O6", "P5"), dist("O6", "P6"),
-    )  # fmt: skip
-    o1_axis = proximal[..., :, 1]
-    actuator = worst(
-        dist("O1", "P9") - params.a0, dist("O1", "P11") - params.c0, dist("P9", "P11") - d0,
-        plane_offset("P11", "O1", o1_axis), plane_offset("C", "O1", o1_axis),
-    )  # fmt: skip
-    joints = worst(
-        np.sum((p["O5"] - p["O2"]) * o1_axis, axis=-1) - 2.0 * rho,
-        dist("P1", "O1"), np.linalg.norm(0.5 * (p["O2"] + p["O5"]) - p["P1"], axis=-1),
-        np.linalg.norm(0.5 * (p["O3"] + p["O4"]) - p["P6"], axis=-1),
-    )  # fmt: skip
-    return {
-        "sphere": sphere, "spherical_4r": spherical, "five_bar": five_bar, "rssr": rssr,
-        "phalanges": phalanges, "actuator": actuator, "joints": joints,
-    }  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -1209,6 +1503,31 @@ def _forces(q: np.ndarray, der: _Kinetostatics, f10: float) -> ContactForces:
         condition=_read_only(condition), amplification=_read_only(amplification),
         transmission=der.transmission, status=_read_only(status),
         reason=_read_only(np.asarray(reason).astype(str)),
+    )  # fmt: skip
+
+
+def _forces_small(model: FingerModel, q: np.ndarray, f10: float) -> ContactForces:
+    """:func:`_forces` for a small batch: the one-pose path pose by pose, stacked."""
+    shape = q.shape[:-1]
+    ones = []
+    for row in q.reshape(-1, 4):
+        t1, t2, t6, t7 = row.tolist()
+        ones.append(_forces(row, _kinetostatics(model, t1, t2, t6, t7), f10))
+
+    def stack(get) -> np.ndarray:
+        values = [get(one) for one in ones]
+        return _read_only(np.array(values).reshape(shape + np.shape(values[0])))
+
+    return ContactForces(
+        q=_read_only(q), f10=f10, f=stack(lambda c: c.f), jacobian=stack(lambda c: c.jacobian),
+        tau=stack(lambda c: c.tau), d0=stack(lambda c: c.d0),
+        d0_gradient=stack(lambda c: c.d0_gradient), condition=stack(lambda c: c.condition),
+        amplification=stack(lambda c: c.amplification),
+        transmission=Transmission(
+            stack(lambda c: c.transmission.actuator_dead_centre),
+            stack(lambda c: c.transmission.five_bar), stack(lambda c: c.transmission.rssr),
+        ),
+        status=stack(lambda c: c.status), reason=stack(lambda c: c.reason),
     )  # fmt: skip
 
 

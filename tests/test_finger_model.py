@@ -474,6 +474,46 @@ def test_the_coupler_rate_and_its_derivative_are_the_coupler_frame_s_motion() ->
         np.testing.assert_allclose(model.coupler_acceleration(pose[1]), numeric, atol=1e-7)
 
 
+def test_small_batches_pose_by_pose_equal_the_vectorised_path() -> None:
+    """Up to SMALL_BATCH poses are evaluated pose by pose in Python numbers: every field of
+    finger_geometry and contact_forces equals the numpy path's (a larger batch) to rounding,
+    for poses that assemble, that are singular or near singular, and that do not assemble."""
+    from kinematics.spherical_finger_model import SMALL_BATCH
+
+    rng = np.random.default_rng(12)
+    q = HOME + rng.uniform(-1.6, 1.6, (3 * SMALL_BATCH, 4))
+    big = finger_geometry(q)
+    assert len(set(np.asarray(big.status).tolist())) >= 3  # several statuses are exercised
+    forces_big = contact_forces(q, f10=1.7)
+    for part in (q[:1], q[1:4], q[4 : 4 + SMALL_BATCH], q[5]):
+        rows = slice(0, 1) if part.ndim == 1 else None
+        g = finger_geometry(part)
+        c = contact_forces(part, f10=1.7)
+        index = [int(np.flatnonzero((q == row).all(axis=1))[0]) for row in np.atleast_2d(part)]
+        if rows is not None:
+            index = index[0]
+        for name in ("points", "contact_points", "contact_directions", "link_frames",
+                     "fingertip", "d0", "max_residual"):  # fmt: skip
+            np.testing.assert_allclose(getattr(g, name), getattr(big, name)[index], atol=1e-12)
+        for group, values in big.loop_residuals.items():
+            np.testing.assert_allclose(g.loop_residuals[group], values[index], atol=1e-12)
+        for table in ("passive_angles", "margins"):
+            for key, values in getattr(big, table).items():
+                np.testing.assert_allclose(getattr(g, table)[key], values[index], atol=1e-12)
+        for key in ("actuator_dead_centre", "five_bar", "rssr"):
+            np.testing.assert_allclose(
+                getattr(g.transmission, key), getattr(big.transmission, key)[index], atol=1e-12
+            )
+        np.testing.assert_array_equal(g.status, big.status[index])
+        np.testing.assert_array_equal(g.reason, big.reason[index])
+        assert g.points.shape == (*part.shape[:-1], len(POINT_NAMES), 3)
+        np.testing.assert_array_equal(c.status, forces_big.status[index])
+        for name in ("f", "jacobian", "tau", "d0", "d0_gradient"):
+            np.testing.assert_allclose(getattr(c, name), getattr(forces_big, name)[index],
+                                       rtol=1e-9, atol=1e-9)  # fmt: skip
+        assert not g.points.flags.writeable and not g.link_frames.flags.writeable
+
+
 def test_the_caller_s_arrays_stay_writable() -> None:
     """Results are read-only, but never by freezing the caller's own arrays."""
     q = np.array(HOME)
