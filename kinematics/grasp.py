@@ -37,7 +37,8 @@ those exact gradients), with scipy's SLSQP as fallback.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import threading
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -73,6 +74,7 @@ __all__ = [
     "SITE_NAMES",
     "Box",
     "Closing",
+    "ClosingCancelled",
     "ContactEquilibrium",
     "Cylinder",
     "GraspCase",
@@ -2267,8 +2269,51 @@ def _final_at_end(problem: _Problem, last: _State) -> _State | None:
     return state
 
 
-def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True) -> Closing:
+class ClosingCancelled(Exception):
+    """Raised by :func:`close_finger` and :func:`close_hand` when their ``cancel`` is set: the
+    closing stopped before its end and has no result (a cancel already set when the call
+    starts lets only the input checks run)."""
+
+
+class _Hooks:
+    """A closing's optional ``progress(done, total)`` and ``cancel`` (a ``threading.Event``,
+    anything with ``is_set``, or a callable returning True to stop)."""
+
+    def __init__(self, progress: object, cancel: object, total: int) -> None:
+        if progress is not None and not callable(progress):
+            raise TypeError(f"progress must be a callable (done, total) or None; got {progress!r}")
+        if cancel is None:
+            self._stop: Callable[[], bool] = lambda: False
+        elif isinstance(cancel, threading.Event) or hasattr(cancel, "is_set"):
+            self._stop = cancel.is_set  # type: ignore[union-attr]
+        elif callable(cancel):
+            self._stop = lambda: bool(cancel())
+        else:
+            raise TypeError(
+                "cancel must be a threading.Event, a callable returning bool, or None; got "
+                f"{cancel!r}"
+            )
+        self._progress = progress
+        self.total = total
+
+    def check(self) -> None:
+        if self._stop():
+            raise ClosingCancelled("the closing was cancelled")
+
+    def tell(self, done: int) -> None:
+        """Report ``done`` of ``total`` units, then stop here if cancelled."""
+        if self._progress is not None:
+            self._progress(min(done, self.total), self.total)
+        self.check()
+
+
+def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True,
+                 hooks: _Hooks | None = None, offset: int = 0) -> Closing:  # fmt: skip
+    """One finger's closing; ``hooks`` (progress and cancel) are told ``offset + step`` after
+    each step and checked before it (a hand's fingers run one after another)."""
+    hooks = _Hooks(None, None, 1) if hooks is None else hooks
     problem = _Problem(frame, obj, springs, f10)
+    hooks.check()
     first = _first_state(problem, start)
     if first is None:  # cannot happen for a start within the stops; reported, not raised
         return _closing_result([], None, "not_converged", Status.NOT_CONVERGED,
@@ -2280,6 +2325,7 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True) -> 
     stop = "stroke_end"
     final = None
     for step in range(1, steps + 1):
+        hooks.tell(offset + step - 1)
         if d_end >= d_start:
             break
         target = d_start - step * (d_start - d_end) / steps
@@ -2295,6 +2341,7 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True) -> 
                 stop = "not_converged"
             break
         states.append(state)
+    hooks.tell(offset + steps)
     if stop != "stall":
         final = _final_at_end(problem, states[-1])
     status, reason = Status.OK, ""
@@ -2440,6 +2487,9 @@ def close_finger(
     f10: float = 1.0,
     steps: int = 100,
     start: object = None,
+    *,
+    progress: Callable[[int, int], Any] | None = None,
+    cancel: Any = None,
 ) -> Closing:
     """One finger closes on a fixed object, quasi-statically, with its actuator.
 
@@ -2460,6 +2510,12 @@ def close_finger(
         f10: N, > 0: the force at which the motor stalls.   steps: >= 1.
         start: ``(4,)`` rad within the joint stops, or a preset name of
             :data:`kinematics.hand.GRASP_NAMES`; None = "neutral" (home).
+        progress: called as ``progress(done, total)`` in this thread once the inputs are
+            checked (done = 0) and after every step, total = ``steps + 1`` (the last unit is the
+            final force balance; a closing that stalls early jumps to it).
+        cancel: a ``threading.Event`` or a callable returning True to stop; checked once the
+            inputs are checked and after every step. When set the call raises
+            :class:`ClosingCancelled` (an event already set runs only the input checks).
 
     Returns:
         :class:`Closing`. An object out of reach is not an error: status ``unreachable``.
@@ -2468,6 +2524,7 @@ def close_finger(
         ValueError: non-finite or out-of-range inputs; an object that intersects the palm or
             the finger at the start pose (message names the link and the depth).
         TypeError: arguments of the wrong type.
+        ClosingCancelled: ``cancel`` was set.
     """
     hand = _check_hand(hand)
     finger = _check_finger(finger)
@@ -2476,9 +2533,13 @@ def close_finger(
     steps = _check_steps(steps)
     q0 = _start_pose(start, hand, finger)
     springs = _check_springs(springs, q0)
+    hooks = _Hooks(progress, cancel, steps + 1)
     if obj is not None:
         _check_clear(obj, hand, [finger], q0[None, :])
-    return _run_closing(_FingerFrame(hand, finger), obj, springs, f10, steps, q0)
+    hooks.tell(0)
+    closing = _run_closing(_FingerFrame(hand, finger), obj, springs, f10, steps, q0, True, hooks)
+    hooks.tell(steps + 1)
+    return closing
 
 
 # --------------------------------------------------------------------------------------------
@@ -2652,6 +2713,9 @@ def close_hand(
     mu: float = DEFAULT_MU,
     steps: int = 100,
     start: object = None,
+    *,
+    progress: Callable[[int, int], Any] | None = None,
+    cancel: Any = None,
 ) -> HandGrasp:
     """The three fingers close on the same fixed object, each with its own actuator.
 
@@ -2666,6 +2730,9 @@ def close_hand(
             None: each finger's start).   f10: N.   mu: >= 0.   steps: >= 1.
         start: ``(3, 4)`` rad, or a preset name of :data:`kinematics.hand.GRASP_NAMES`; None =
             "neutral".
+        progress: ``progress(done, total)`` as in :func:`close_finger`, over the three
+            closings one after another and the hand's measures: total = ``3 (steps + 1) + 1``.
+        cancel: as in :func:`close_finger` (checked between the steps of every finger).
 
     Returns:
         :class:`HandGrasp`.
@@ -2673,6 +2740,7 @@ def close_hand(
     Raises:
         ValueError: bad inputs; an object that intersects the palm or a finger at the start.
         TypeError: arguments of the wrong type.
+        ClosingCancelled: ``cancel`` was set.
     """
     hand = _check_hand(hand)
     obj = _check_object(obj, allow_none=False)
@@ -2684,14 +2752,19 @@ def close_hand(
     q0 = _hand_start(start, hand)
     if springs is not None and not isinstance(springs, Springs):
         raise TypeError(f"springs must be a Springs or None; got {type(springs).__name__}")
+    hooks = _Hooks(progress, cancel, FINGER_COUNT * (steps + 1) + 1)
     _check_clear(obj, hand, range(FINGER_COUNT), q0)
-    fingers = tuple(
-        _run_closing(
-            _FingerFrame(hand, i), obj, _check_springs(springs, q0[i]), f10, steps, q0[i], False
-        )
-        for i in range(FINGER_COUNT)
-    )
-    return _hand_result(fingers, obj, hand, mu)
+    hooks.tell(0)
+    closings = []
+    for i in range(FINGER_COUNT):
+        frame, finger_springs = _FingerFrame(hand, i), _check_springs(springs, q0[i])
+        closings.append(_run_closing(frame, obj, finger_springs, f10, steps, q0[i], False, hooks,
+                                     i * (steps + 1)))  # fmt: skip
+    fingers = tuple(closings)
+    hooks.tell(FINGER_COUNT * (steps + 1))
+    result = _hand_result(fingers, obj, hand, mu)
+    hooks.tell(hooks.total)
+    return result
 
 
 def _hand_result(fingers, obj, hand, mu) -> HandGrasp:

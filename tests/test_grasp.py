@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from kinematics.grasp import (
     DEFAULT_STIFFNESS,
     GRASP_CASES,
     Box,
+    ClosingCancelled,
     Cylinder,
     MeshObject,
     Sphere,
@@ -666,3 +668,57 @@ def test_bad_closing_inputs_raise() -> None:
         close_hand(None)
     with pytest.raises(ValueError, match="a contact must be on the link"):
         contact_equilibrium(grasp_configuration("neutral")[0], ["distal"], [[0, 0, 0]], [[1, 0, 0]])
+
+
+# ------------------------------------------------------------------------------ progress, cancel
+def test_progress_counts_every_step_and_leaves_the_result_unchanged() -> None:
+    """close_hand tells its progress from 0 (inputs checked) to the total, never backwards,
+    at least once per row of each finger; the closing is the one computed without it."""
+    case = grasp_case("sphere")
+    calls: list[tuple[int, int]] = []
+    with_progress = case.close(steps=40, progress=lambda done, total: calls.append((done, total)))
+    plain = case.close(steps=40)
+    total = 3 * (40 + 1) + 1
+    assert {t for _, t in calls} == {total}
+    done = [d for d, _ in calls]
+    assert done[0] == 0 and done[-1] == total
+    assert all(b >= a for a, b in itertools.pairwise(done))
+    rows = sum(len(c) for c in plain.fingers)
+    assert len(calls) >= rows - 3  # one per step (the final rows are the force balance)
+    for a, b in zip(with_progress.fingers, plain.fingers, strict=True):
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.forces, b.forces)
+    assert with_progress.epsilon == plain.epsilon
+    # one finger: total = steps + 1
+    finger_calls: list[tuple[int, int]] = []
+    close_finger(case.obj, 0, f10=case.f10, steps=30, start=case.start,
+                 progress=lambda d, t: finger_calls.append((d, t)))  # fmt: skip
+    assert finger_calls[0] == (0, 31) and finger_calls[-1] == (31, 31)
+
+
+def test_cancel_stops_the_closing_at_the_next_step() -> None:
+    case = grasp_case("cylinder")
+    stop = threading.Event()
+    seen: list[int] = []
+
+    def progress(done: int, total: int) -> None:
+        seen.append(done)
+        if done >= 5:
+            stop.set()
+
+    with pytest.raises(ClosingCancelled):
+        case.close(progress=progress, cancel=stop)
+    assert max(seen) == 5  # the step after the one that set it never ran
+    # a callable works too, and an event already set runs only the input checks
+    with pytest.raises(ClosingCancelled):
+        close_finger(case.obj, 0, start=case.start, cancel=lambda: True)
+    calls: list[int] = []
+    with pytest.raises(ClosingCancelled):
+        case.close(cancel=stop, progress=lambda d, t: calls.append(d))
+    assert calls == [0]
+    with pytest.raises(ValueError, match="intersects the palm"):  # checks come first
+        close_hand(Sphere((0, 0, 5), 10.0), cancel=stop)
+    with pytest.raises(TypeError, match="cancel must be"):
+        close_hand(case.obj, start=case.start, cancel=3)
+    with pytest.raises(TypeError, match="progress must be"):
+        close_finger(case.obj, 0, start=case.start, progress="yes")
