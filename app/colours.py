@@ -22,6 +22,15 @@ needs an entry here):
 The stability map (:mod:`app.stability_image`) uses the same two colours for the sign of f_i
 (:func:`force_ramp`) and the same grey where no force is defined, so one legend
 (:data:`LEGEND_HTML`) serves the scene and the map.
+
+The grasp's playback (:mod:`app.grasp_scene`) colours each contact-carrying link by its state in
+the closing (:data:`app.grasp_state.LINK_STATES`, :data:`GRASP_STATE_COLOURS`) with the same
+meanings: green, it touches and pushes on the object; amber, it touches with a force within the
+near-zero band (the contact is just made); red, its contact was lost while the actuator pulled
+(an ejection: what f_i < 0 predicts, happened); pale sky blue (:data:`COLOUR_FREE`), it does
+not touch.
+An interfering frame is magenta (the colliding links) and grey (the finger's other contact
+links), as a pose. The object is teal and translucent, its contact points near-black.
 """
 
 from __future__ import annotations
@@ -42,6 +51,11 @@ COLOUR_OUTSIDE_LIMITS: RGB = (140, 85, 35)
 COLOUR_STRUCTURE: RGB = (95, 130, 190)
 COLOUR_TRANSMISSION: RGB = (90, 90, 100)
 COLOUR_PALM: RGB = (200, 195, 185)
+#: A contact-carrying link that does not touch the object during a closing.
+COLOUR_FREE: RGB = (150, 205, 240)
+#: The object of the grasp (drawn translucent) and its contact points.
+COLOUR_OBJECT: RGB = (30, 165, 175)
+COLOUR_CONTACT_POINT: RGB = (25, 25, 30)
 #: The pale middle of the map's colour ramp (f_i = 0).
 COLOUR_ZERO_PALE: RGB = (245, 240, 215)
 
@@ -160,6 +174,27 @@ def force_ramp(values: np.ndarray, limit: float) -> np.ndarray:
     return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
 
 
+#: The colour of each link state of a closing (:data:`app.grasp_state.LINK_STATES`).
+GRASP_STATE_COLOURS: dict[str, RGB] = {
+    "pushing": COLOUR_PUSHES,
+    "touching": COLOUR_NEAR_ZERO,
+    "ejected": COLOUR_PULLS,
+    "free": COLOUR_FREE,
+}
+#: Words for each link state (the grasp's table and legend).
+GRASP_STATE_WORDS: dict[str, str] = {
+    "pushing": "touches and pushes",
+    "touching": "touches, force ≈ 0",
+    "ejected": "ejected: contact lost while the actuator pulls",
+    "free": "not touching",
+}
+
+
+def grasp_state_colour(state: str) -> RGB:
+    """The colour of a link in the closing's state ``state`` (an unknown state is grey)."""
+    return GRASP_STATE_COLOURS.get(str(state), COLOUR_UNDEFINED)
+
+
 def css(rgb: RGB) -> str:
     r, g, b = rgb
     return f"rgb({r},{g},{b})"
@@ -178,18 +213,30 @@ LEGEND_HTML = (
     '<div style="font-size:0.8em;padding:0 0.6em">'
     + "".join(
         [
-            _swatch(COLOUR_PUSHES, "f<sub>i</sub> &gt; 0: pushes on the object (holds)"),
-            _swatch(COLOUR_PULLS, "f<sub>i</sub> &lt; 0: contact would be lost (ejects)"),
+            _swatch(
+                COLOUR_PUSHES,
+                "f<sub>i</sub> &gt; 0: pushes on the object (holds); in a closing: touches "
+                "and pushes",
+            ),
+            _swatch(
+                COLOUR_PULLS,
+                "f<sub>i</sub> &lt; 0: contact would be lost (ejects); in a closing: contact "
+                "lost while the actuator pulls (ejected)",
+            ),
             _swatch(
                 COLOUR_NEAR_ZERO,
-                f"|f<sub>i</sub>| &le; {ZERO_FORCE_FRACTION:g}&middot;|f10|: on the edge",
+                f"|f<sub>i</sub>| &le; {ZERO_FORCE_FRACTION:g}&middot;|f10|: on the edge (in a "
+                "closing: touches, no force yet)",
             ),
+            _swatch(COLOUR_FREE, "in a closing: the link does not touch the object"),
             _swatch(COLOUR_UNDEFINED, "singular, or cannot be assembled"),
             _swatch(COLOUR_NEAR_SINGULAR, "near singular: forces not reliable"),
             _swatch(COLOUR_INTERFERENCE, "interference: links collide (impossible)"),
             _swatch(COLOUR_OUTSIDE_LIMITS, "a joint past its stop (impossible)"),
             _swatch(COLOUR_STRUCTURE, "structure (spherical mechanism)"),
             _swatch(COLOUR_TRANSMISSION, "transmission (five-bar, RSSR, actuator)"),
+            _swatch(COLOUR_OBJECT, "the grasped object (translucent)"),
+            _swatch(COLOUR_CONTACT_POINT, "a contact point (its arrow: the link's push)"),
         ]
     )
     + "</div>"

@@ -17,6 +17,8 @@ import viser
 
 from .coupled_scene import CoupledFingerScene
 from .errors import guarded
+from .grasp_scene import GraspObjectScene
+from .grasp_service import GraspJob, GraspListener, GraspOutcome, GraspService
 from .hand_scene import DEMANDED, HandScene
 from .session import PANEL_WIDTH_PX, VIEWS, Session, fit_camera, hand_points_m
 from .stability_image import MapService
@@ -35,7 +37,7 @@ INITIAL_ASPECT = 1280.0 / 800.0
 INITIAL_FOV = np.radians(50.0)
 
 
-class FingervizApp:
+class FingervizApp(GraspListener):
     """The running app: ``FingervizApp(port=8080)`` starts serving at once."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, verbose: bool = False):
@@ -65,6 +67,8 @@ class FingervizApp:
         self.coupled_scene = CoupledFingerScene(
             self.server, self.state.coupled, base_position_m=COUPLED_BASE_M
         )
+        self.grasp_scene = GraspObjectScene(self.server, self.state.grasp.settings.object)
+        self.grasps = GraspService(self)
         self._wire()
         self.state.subscribe(self._push)
         self._frame_camera()
@@ -105,6 +109,7 @@ class FingervizApp:
                 self.sessions[client.client_id] = session
             session.show_hand(self.state.hand)
             session.show_coupled(self.state.coupled)
+            session.show_grasp(self.state.grasp)
         LOG.info("client %s connected (%d connected)", client.client_id, len(self.sessions))
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
@@ -143,15 +148,21 @@ class FingervizApp:
     # -- state -> scene and pages --------------------------------------------------------------
     def _push(self, state: ReviewState, part: str) -> None:
         """The one function that pushes the state to the scene and every person's page."""
+        if part in ("grasp", "hand"):  # a closing of other settings or another hand is stale
+            self.grasps.cancel_unless(state.grasp.settings, state.hand.inputs.params)
         with self.server.atomic():
             if part == "coupled":
                 self.coupled_scene.show(state.coupled)
+            elif part == "grasp":
+                self.grasp_scene.show(state.grasp.settings.object)
             else:
                 self.hand_scene.show(state.hand)
         for session in self.session_list():
             try:
                 if part == "coupled":
                     session.show_coupled(state.coupled)
+                elif part == "grasp":
+                    session.show_grasp(state.grasp)
                 else:
                     session.show_hand(state.hand)
             except Exception:
@@ -170,12 +181,33 @@ class FingervizApp:
         camera.look_at = tuple(look_at)
         camera.up = up
 
+    # -- the closing's worker (app/grasp_service.py) -------------------------------------------
+    def grasp_progress(self, job: GraspJob, done: int, total: int) -> None:
+        """Every page shows a closing's progress (the result will be shared)."""
+        for session in self.session_list():
+            try:
+                session.grasp_panel.show_progress(job, done, total)
+            except Exception:
+                LOG.error("showing the progress to %s failed", session.who(), exc_info=True)
+
+    def grasp_finished(self, outcome: GraspOutcome) -> None:
+        """A finished closing enters the review state (unless stale); every page is told."""
+        accepted = False
+        if outcome.result is not None:
+            accepted = self.state.set_grasp_result(outcome.result)
+        for session in self.session_list():
+            try:
+                session.grasp_panel.show_outcome(outcome, accepted)
+            except Exception:
+                LOG.error("showing the closing to %s failed", session.who(), exc_info=True)
+
     @property
     def url(self) -> str:
         host = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
         return f"http://{host}:{self.port}"
 
     def stop(self) -> None:
+        self.grasps.stop()
         self.maps.stop()
         self.server.stop()
 

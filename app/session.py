@@ -4,11 +4,12 @@ viser builds a :class:`Session` for every browser that connects (:meth:`Fingervi
 ``on_client_connect``), on that client's own GUI and scene (``client.gui``, ``client.scene``):
 
 * shared (the review state, :mod:`app.state`): the pose of every finger, f10, the designs, the
-  coupled finger's target and solver;
+  coupled finger's target and solver, the grasp's object, settings and latest closing;
 * this person's: which finger their sliders drive, the map's force, the display toggles
   (transmission, spherical overlay, force arrows and labels, finger names, the coupled finger,
   its workspace), the fingertip target they typed or dragged and its outcome, their camera,
-  and every message about an input they made.
+  their playback of the closing (:mod:`app.grasp_panel`), and every message about an input
+  they made.
 
 A display toggle is a client-scoped frame with the name of the shared group frame it hides
 (``/hand/finger_i/transmission`` ...): in viser a client-scoped node shadows the shared node of
@@ -28,6 +29,8 @@ import viser
 from .coupled_panel import CoupledFingerPanel
 from .coupled_scene import COLOUR_WORKSPACE, workspace_points_m
 from .errors import guarded, notify_client
+from .grasp_panel import GraspPanel
+from .grasp_state import GraspView
 from .hand_panel import HandPanel
 from .hand_scene import HandScene
 from .hand_state import FINGER_CHOICES, HandView
@@ -179,6 +182,8 @@ class Session:
                         name: gui.add_checkbox(label, self.toggles[name])
                         for name, label in TOGGLE_LABELS.items()
                     }
+            with tabs.add_tab("Grasp", icon=None):
+                self.grasp_panel = GraspPanel(self, gui)
             with tabs.add_tab("Coupled finger", icon=None):
                 self.coupled_panel = CoupledFingerPanel(self, gui)
             self._build_scene()
@@ -287,6 +292,7 @@ class Session:
                 group, default = TOGGLE_GROUPS[name]
                 for i in range(3):
                     self._shadow(f"/hand/finger_{i + 1}/{group}", shown, default)
+            self.grasp_panel.on_toggle()
         self.app.update_demand()
 
     def _shadow(self, name: str, shown: bool, default: bool) -> None:
@@ -362,6 +368,7 @@ class Session:
             self.hand_panel.design.show(view)
             self._show_gizmo(view)
             self._request_map(view)
+            self.grasp_panel.show_hand_changed()
 
     def _show_gizmo(self, view: HandView) -> None:
         single = self.selected != "all"
@@ -449,8 +456,14 @@ class Session:
             if self._workspace is not None and self._workspace.visible:
                 self.set_workspace_visible(True)
 
+    def show_grasp(self, view: GraspView) -> None:
+        if self.closed:
+            return
+        self.grasp_panel.show(view)
+
     def close(self) -> None:
         self.closed = True
+        self.grasp_panel.close()
         self.app.maps.forget(self.id)
 
 

@@ -29,6 +29,7 @@ from kinematics.hand import HandParams, grasp_configuration
 from kinematics.hand_ik import FingertipIKResult, solve_fingertip_ik
 from kinematics.spherical_finger import SphericalFingerParams
 
+from .grasp_state import GraspResult, GraspSettings, GraspView, case_settings, check_clear
 from .hand_state import (
     GRASP_CHOICES,
     JOINTS,
@@ -121,7 +122,7 @@ def compute_coupled_view(inputs: CoupledFingerInputs) -> CoupledFingerView:
     return CoupledFingerView(inputs=inputs, exact=exact, paper=paper)
 
 
-#: ``listener(state, part)``: ``part`` is "coupled" or "hand", the part that changed.
+#: ``listener(state, part)``: ``part`` is "coupled", "hand" or "grasp", the part that changed.
 Listener = Callable[["ReviewState", str], None]
 
 
@@ -133,6 +134,7 @@ class ReviewState:
         default_factory=lambda: compute_coupled_view(CoupledFingerInputs())
     )
     hand: HandView = field(default_factory=lambda: compute_hand_view(default_hand_inputs()))
+    grasp: GraspView = field(default_factory=GraspView)
     _listeners: list[Listener] = field(default_factory=list, repr=False)
     _lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
 
@@ -315,6 +317,45 @@ class ReviewState:
             if not np.array_equal(q, current.q_array):
                 self._set_hand_inputs(replace(current, q=_pose_tuple(q), preset="custom"))
             return result
+
+    # -- the grasp (app/grasp_state.py) ----------------------------------------------------
+    def set_grasp(self, settings: GraspSettings) -> GraspView:
+        """New grasp settings (object, start, f10, mu, steps) for everyone; the result of the
+        old ones is dropped.
+
+        The core checks the object first (outside the lock: a mesh takes a while): it must be
+        valid and clear of the palm and of every finger at the start preset.
+
+        Raises:
+            ValueError: the core's reason (in mm); the state is unchanged.
+        """
+        if not isinstance(settings, GraspSettings):
+            raise TypeError(f"settings must be a GraspSettings; got {type(settings).__name__}")
+        params = self.hand.inputs.params
+        check_clear(settings, params)
+        with self._lock:
+            if self.hand.inputs.params != params:  # the design changed meanwhile
+                check_clear(settings, self.hand.inputs.params)
+            if settings == self.grasp.settings:
+                return self.grasp
+            self.grasp = GraspView(settings=settings, result=None)
+            self._notify("grasp")
+            return self.grasp
+
+    def apply_grasp_case(self, name: str) -> GraspView:
+        """A documented grasp case (:data:`kinematics.grasp.GRASP_CASES`): its object, start
+        preset and f10."""
+        return self.set_grasp(case_settings(name))
+
+    def set_grasp_result(self, result: GraspResult) -> bool:
+        """A finished closing enters the state, if it is a closing of the settings and the hand
+        in use (else it is stale and dropped: False)."""
+        with self._lock:
+            if result.settings != self.grasp.settings or result.params != self.hand.inputs.params:
+                return False
+            self.grasp = GraspView(settings=self.grasp.settings, result=result)
+            self._notify("grasp")
+            return True
 
 
 def redesign(design: SphericalFingerParams, **changes: float | str) -> SphericalFingerParams:
