@@ -58,6 +58,7 @@ from .inputs import BoxRange, InputRefused, parse_in_range
 from .units import fixed, mm_to_scene, scene_to_mm, signed
 
 if TYPE_CHECKING:
+    from .hand_panel import HandPanel
     from .session import Session
 
 LOG = logging.getLogger("fingerviz")
@@ -668,6 +669,28 @@ class GraspPanel:
         for i in range(3):
             self.session._shadow(f"/hand/finger_{i + 1}", not hidden, default=True)
         self._hand_hidden = hidden
+
+    def follow_hand_controls(self, hand_panel: HandPanel) -> None:
+        """When this person works the posed hand (its sliders, the map's sliders, the grasp
+        presets, reset), their scene shows the posed hand again: their playback is switched
+        off (and they are told how to get it back)."""
+
+        def used(_event: object) -> None:
+            if hand_panel._syncing or not self.show_closing or self.result is None:
+                return
+            self.show_box.value = False  # its callback hides the playback
+            self.session.tell(
+                "Showing the posed hand",
+                "the closing's playback is hidden while you pose the hand: tick 'Show the "
+                "closing' in the Grasp tab to see it again",
+                "info",
+            )
+
+        handler = guarded("the posed hand", self.session.tell, who=self.session.who)(used)
+        for slider in (*hand_panel.sliders.values(), *hand_panel.pick.values()):
+            slider.on_update(handler)
+        hand_panel.grasp.on_click(handler)
+        hand_panel.reset.on_click(handler)
 
     def show_hand_changed(self) -> None:
         """The hand changed (e.g. its design): a result of another hand is no longer shown."""

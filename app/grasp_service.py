@@ -82,6 +82,7 @@ class GraspService:
         self._condition = threading.Condition()
         self._pending: GraspJob | None = None
         self._running: GraspJob | None = None
+        self._delivering = 0
         self._stopped = False
         self.finished = 0  # outcomes delivered (tests)
         self._thread = threading.Thread(target=self._work, name="fingerviz-grasp", daemon=True)
@@ -130,17 +131,18 @@ class GraspService:
                     return job
             return None
 
+    def _idle(self) -> bool:
+        return self._pending is None and self._running is None and self._delivering == 0
+
     @property
     def busy(self) -> bool:
         with self._condition:
-            return self._pending is not None or self._running is not None
+            return not self._idle()
 
     def wait_idle(self, timeout: float = 60.0) -> bool:
-        """Block until nothing runs or waits (tests)."""
+        """Block until nothing runs, waits or is being delivered (tests)."""
         with self._condition:
-            return self._condition.wait_for(
-                lambda: self._pending is None and self._running is None, timeout
-            )
+            return self._condition.wait_for(self._idle, timeout)
 
     def stop(self) -> None:
         with self._condition:
@@ -163,11 +165,13 @@ class GraspService:
             outcome = self._execute(job)
             with self._condition:
                 self._running = None
+                self._delivering += 1
             try:
                 self._listener.grasp_finished(outcome)
             except Exception:
                 LOG.error("delivering the closing of %s failed", job.what(), exc_info=True)
             with self._condition:
+                self._delivering -= 1
                 self.finished += 1
                 self._condition.notify_all()
 

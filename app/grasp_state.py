@@ -77,7 +77,7 @@ MESH_SUFFIXES: tuple[str, ...] = (".stl", ".obj")
 MAX_UPLOAD_BYTES: int = 5 * 1024 * 1024
 #: The most triangles an uploaded mesh may have: the closing's distance to a mesh loops over
 #: its triangles, so a closing's time grows with them (README, "Grasp panel").
-MAX_MESH_FACES: int = 5000
+MAX_MESH_FACES: int = 2000
 #: The closing's number of actuator steps accepted from the panel.
 STEPS_RANGE: tuple[int, int] = (10, 400)
 #: What a link is doing at a frame of the closing (module docstring).

@@ -184,6 +184,7 @@ class Session:
                     }
             with tabs.add_tab("Grasp", icon=None):
                 self.grasp_panel = GraspPanel(self, gui)
+            self.grasp_panel.follow_hand_controls(self.hand_panel)
             with tabs.add_tab("Coupled finger", icon=None):
                 self.coupled_panel = CoupledFingerPanel(self, gui)
             self._build_scene()
