@@ -229,7 +229,11 @@ LEGEND_HTML = (
                 "closing: touches, no force yet)",
             ),
             _swatch(COLOUR_FREE, "in a closing: the link does not touch the object"),
-            _swatch(COLOUR_UNDEFINED, "singular, or cannot be assembled"),
+            _swatch(
+                COLOUR_UNDEFINED,
+                "no force defined: singular, cannot be assembled, or the rest of an "
+                "interfering finger",
+            ),
             _swatch(COLOUR_NEAR_SINGULAR, "near singular: forces not reliable"),
             _swatch(COLOUR_INTERFERENCE, "interference: links collide (impossible)"),
             _swatch(COLOUR_OUTSIDE_LIMITS, "a joint past its stop (impossible)"),

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 import trimesh
@@ -127,6 +128,17 @@ def _same_shape(a: GraspObjectSpec, b: GraspObjectSpec) -> bool:
     return replace(a, centre_mm=b.centre_mm) == b
 
 
+@lru_cache(maxsize=4)
+def _playback_meshes(design: SphericalFingerParams) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """link -> (vertices (n, 3) float32 m, faces (m, 3) uint32) of a design (built once for
+    every page)."""
+    home = finger_geometry(home_configuration(design), design)
+    return {
+        link: (mm_to_scene(mesh.vertices).astype(np.float32), np.asarray(mesh.faces, np.uint32))
+        for link, mesh in link_meshes(home).items()
+    }
+
+
 class GraspPlaybackNodes:
     """One person's playback hand (client-scoped nodes); built for one finger design."""
 
@@ -139,20 +151,17 @@ class GraspPlaybackNodes:
         self.transmission: list[viser.FrameHandle] = []
         self._colours: dict[tuple[int, str], RGB] = {}
         self._poses: dict[tuple[int, str], tuple] = {}
-        home = finger_geometry(home_configuration(design), design)
-        meshes = link_meshes(home)
+        meshes = _playback_meshes(design)
         for i in range(3):
             root = f"/grasp/playback/finger_{i + 1}"
             scene.add_frame(root, show_axes=False)
             self.transmission.append(scene.add_frame(f"{root}/transmission", show_axes=False))
             handles = {}
-            for link, mesh in meshes.items():
+            for link, (vertices, faces) in meshes.items():
                 parent = "transmission" if link in TRANSMISSION_LINKS else "links"
                 handles[link] = scene.add_mesh_simple(
-                    f"{root}/{parent}/{link}",
-                    vertices=mm_to_scene(mesh.vertices).astype(np.float32),
-                    faces=np.asarray(mesh.faces, dtype=np.uint32), color=_link_colour(link),
-                    cast_shadow=False, receive_shadow=False,
+                    f"{root}/{parent}/{link}", vertices=vertices, faces=faces,
+                    color=_link_colour(link), cast_shadow=False, receive_shadow=False,
                 )  # fmt: skip
                 self._colours[(i, link)] = _link_colour(link)
             self.links.append(handles)

@@ -76,7 +76,8 @@ MESH_UNITS: Mapping[str, float] = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.
 MESH_SUFFIXES: tuple[str, ...] = (".stl", ".obj")
 MAX_UPLOAD_BYTES: int = 5 * 1024 * 1024
 #: The most triangles an uploaded mesh may have: the closing's distance to a mesh loops over
-#: its triangles, so a closing's time grows with them (README, "Grasp panel").
+#: its triangles, so a closing's time grows with them (README, "Grasp" tab: a 1,280-triangle
+#: ball closes in 3-6 s, 5,120 triangles in 46 s).
 MAX_MESH_FACES: int = 2000
 #: The closing's number of actuator steps accepted from the panel.
 STEPS_RANGE: tuple[int, int] = (10, 400)

@@ -207,6 +207,8 @@ class FingervizApp(GraspListener):
         return f"http://{host}:{self.port}"
 
     def stop(self) -> None:
+        for session in self.session_list():  # their playback threads end first
+            session.close()
         self.grasps.stop()
         self.maps.stop()
         self.server.stop()

@@ -241,8 +241,9 @@ def test_a_closing_runs_in_the_worker_with_progress_and_enters_the_state(page) -
     assert result.grasp.epsilon == core.epsilon and result.grasp.held
     assert "closed in" in panel.status.content
     # the requester's page plays it from frame 0; the scene shows the closing, not the posed hand
-    assert panel.result is result
+    assert panel.result is result and panel.playing
     assert panel.nodes.root.visible and not page._shadows["/hand/finger_1"].visible
+    panel.stop_playing()
 
 
 @pytest.mark.parametrize("name", ["sphere", "ejection", "cylinder"])
@@ -413,6 +414,10 @@ def test_each_person_scrubs_their_own_playback(running_app) -> None:
         assert a.playing and not b.playing
         click(a.play)
         assert not a.playing
+        # the person's display toggles apply to their playback hand
+        first.set_toggle("show_transmission", False)
+        assert not any(g.visible for g in a.nodes.transmission)
+        assert all(g.visible for g in b.nodes.transmission)
         # hiding the closing is per person: the posed hand comes back for that person only
         a.show_box.value = False
         assert not a.nodes.root.visible and "/hand/finger_1" not in first._shadows
