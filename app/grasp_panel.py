@@ -329,7 +329,10 @@ class GraspPanel:
                 initial_value=UNIT_LABELS[settings.object.mesh_unit],
             )  # fmt: skip
             self.gizmo_box = gui.add_checkbox(
-                "Move it with a gizmo", True, hint="a gizmo at the object's centre (yours only)"
+                "Move it with a gizmo", False, hint="a gizmo at the object's centre (yours only)"
+            )
+            self.object_box = gui.add_checkbox(
+                "Show the object", True, hint="in your scene (the object is shared)"
             )
         with gui.add_folder("Closing settings", expand_by_default=False):
             with gui.add_form("Settings") as self.settings_form:
@@ -347,6 +350,7 @@ class GraspPanel:
         self.gizmo = session.scene.add_transform_controls(
             "/grasp/gizmo", scale=0.03, line_width=2.5, disable_rotations=True,
             depth_test=False, position=tuple(mm_to_scene(settings.object.centre_mm)),
+            visible=False,
         )  # fmt: skip
 
         on_case = guard("the grasp case")(self._on_case)
@@ -373,6 +377,8 @@ class GraspPanel:
         self.unit.on_update(lambda _e: on_unit())
         on_gizmo_box = guard("the gizmo", restore=False)(self._on_gizmo_box)
         self.gizmo_box.on_update(lambda _e: on_gizmo_box())
+        on_object_box = guard("show the object", restore=False)(self._on_object_box)
+        self.object_box.on_update(lambda _e: on_object_box())
         on_settings = guard("the closing settings")(self._on_settings)
         self.settings_form.on_submit(lambda _e: on_settings())
         self.settings_apply.on_click(lambda _e: on_settings())
@@ -486,6 +492,11 @@ class GraspPanel:
 
     def _on_gizmo_box(self) -> None:
         self.gizmo.visible = bool(self.gizmo_box.value)
+
+    def _on_object_box(self) -> None:
+        """Hide or show the shared object in this person's scene (a client-scoped frame of
+        its name shadows it)."""
+        self.session._shadow("/grasp/object", bool(self.object_box.value), default=True)
 
     def _on_drag(self, event: viser.TransformControlsEvent) -> None:
         """Dragging moves the shared object; a place the core refuses is not taken (the gizmo

@@ -520,6 +520,8 @@ def test_the_gizmo_moves_the_object_and_a_refused_place_snaps_back(running_app) 
     with PageClient(app.url, count=2):
         first, second = app.wait_for_sessions(2)
         gizmo = first.grasp_panel.gizmo
+        first.grasp_panel.gizmo_box.value = True  # the person ticks "Move it with a gizmo"
+        assert gizmo.visible
         drag(gizmo, (0.0, 0.0, 75.0), "start")
         drag(gizmo, (0.0, 0.0, 80.0), "update")
         assert app.state.grasp.settings.object.centre_mm == (0.0, 0.0, 80.0)
@@ -533,9 +535,14 @@ def test_the_gizmo_moves_the_object_and_a_refused_place_snaps_back(running_app) 
         assert "intersects the palm" in first.messages[-1][1]
         np.testing.assert_allclose(scene_to_mm(gizmo.position), (0, 0, 80), atol=1e-9)
         assert second.messages == []
-        # the gizmo is this person's: hiding it leaves the other page's
+        # the gizmo is this person's (shown when they tick it), and so is hiding the object
+        assert not second.grasp_panel.gizmo.visible
+        second.grasp_panel.gizmo_box.value = True
         first.grasp_panel.gizmo_box.value = False
-        assert not gizmo.visible and second.grasp_panel.gizmo.visible
+        assert second.grasp_panel.gizmo.visible and not gizmo.visible
+        first.grasp_panel.object_box.value = False
+        assert not first._shadows["/grasp/object"].visible
+        assert "/grasp/object" not in second._shadows and app.grasp_scene.node.visible
 
 
 # ------------------------------------------------------------------------------ uploads
