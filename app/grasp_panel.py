@@ -340,7 +340,7 @@ class GraspPanel:
                     "Start", options=GRASP_NAMES, initial_value=settings.start,
                     hint="the grasp preset the fingers close from",
                 )  # fmt: skip
-                self.f10 = gui.add_text("f10 (N)", "", hint="each actuator's stall force")
+                self.f10 = gui.add_text("f10 stall force (N)", "", hint="each actuator's stall force")
                 self.mu = gui.add_text("μ friction", "", hint="enters ε only")
                 self.steps = gui.add_text("Steps", "", hint=f"{STEPS_RANGE[0]} to {STEPS_RANGE[1]}")
                 self.settings_apply = gui.add_button("Apply settings")
