@@ -27,6 +27,7 @@ import viser
 from kinematics.hand import GRASP_PRESETS
 
 from .colours import LEGEND_HTML, css, sign_word, status_words
+from .design_explorer import DesignExplorer
 from .design_panel import DesignPanel
 from .errors import guarded
 from .hand_state import GRASP_CHOICES, JOINTS, HandView
@@ -308,6 +309,7 @@ class HandPanel:
                 self.target_apply = gui.add_button("Solve for this target")
             self.target_result = gui.add_markdown("")
         self.design = DesignPanel(session, gui)
+        self.explorer = DesignExplorer(session, gui)
         with gui.add_folder("How it works", expand_by_default=False):
             gui.add_markdown(TEACHING_MARKDOWN)
 

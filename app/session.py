@@ -360,6 +360,7 @@ class Session:
         with self.client.atomic():
             self.hand_panel.show(view)
             self.hand_panel.design.show(view)
+            self.hand_panel.explorer.show(view)
             self._show_gizmo(view)
             self._request_map(view)
 
@@ -452,6 +453,7 @@ class Session:
     def close(self) -> None:
         self.closed = True
         self.app.maps.forget(self.id)
+        self.hand_panel.explorer.close()
 
 
 __all__ = ["Session", "fit_camera", "hand_points_m"]

@@ -121,6 +121,21 @@ def compute_coupled_view(inputs: CoupledFingerInputs) -> CoupledFingerView:
     return CoupledFingerView(inputs=inputs, exact=exact, paper=paper)
 
 
+#: How many design loads :meth:`ReviewState.undo_design_load` can revert, one after another.
+UNDO_DEPTH = 20
+
+
+@dataclass(eq=False)
+class DesignLoad:
+    """One design load (:meth:`ReviewState.load_design`): the hand before it, the inputs after
+    it (set once the load is done), and what was loaded (words for the person who may undo
+    it)."""
+
+    before: HandView
+    after: HandInputs
+    what: str
+
+
 #: ``listener(state, part)``: ``part`` is "coupled" or "hand", the part that changed.
 Listener = Callable[["ReviewState", str], None]
 
@@ -135,6 +150,8 @@ class ReviewState:
     hand: HandView = field(default_factory=lambda: compute_hand_view(default_hand_inputs()))
     _listeners: list[Listener] = field(default_factory=list, repr=False)
     _lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
+    #: design loads that :meth:`undo_design_load` can revert, the newest last
+    _design_loads: list[DesignLoad] = field(default_factory=list, repr=False)
 
     def subscribe(self, listener: Listener) -> None:
         """Call ``listener(state, part)`` after every change (and not now)."""
@@ -289,6 +306,65 @@ class ReviewState:
             self._notify("hand")
             return self.hand
 
+    # -- design loads as one step that Undo reverts (the design explorer) ----------------
+    def load_design(self, design: SphericalFingerParams, what: str) -> HandView:
+        """:meth:`set_design` as one step that :meth:`undo_design_load` reverts; ``what``
+        names it for the person who may undo it ("the sweep's cell c2 = 12 mm, a2 = 47.5 mm").
+
+        Raises:
+            ValueError: as :meth:`set_design`; the state is unchanged and nothing is recorded.
+        """
+        with self._lock:
+            before = self.hand
+            # recorded first, so that the listeners told of the change see it
+            load = DesignLoad(before, before.inputs, str(what))
+            self._design_loads.append(load)
+            try:
+                view = self.set_design(design)
+            finally:
+                if self.hand is before:  # refused, or the design in use: nothing to undo
+                    self._design_loads.remove(load)
+            load.after = view.inputs
+            del self._design_loads[:-UNDO_DEPTH]
+            return view
+
+    @property
+    def last_design_load(self) -> DesignLoad | None:
+        """The load :meth:`undo_design_load` would revert (None if there is none)."""
+        with self._lock:
+            return self._design_loads[-1] if self._design_loads else None
+
+    def undo_design_load(self) -> DesignLoad:
+        """Revert the last :meth:`load_design`: the design before it again, and the pose as it
+        was before it if nobody moved the hand since (else the pose keeps its offset from home,
+        as :meth:`set_design` does).
+
+        Raises:
+            InputRefused: nothing to undo, or the design was changed since in another way (the
+                load is then forgotten: undoing it would throw that change away).
+        """
+        with self._lock:
+            if not self._design_loads:
+                raise InputRefused("there is no design load to undo")
+            load = self._design_loads.pop()
+            current = self.hand.inputs
+            if current.params is not load.after.params:  # a design change replaces params
+                self._design_loads.clear()
+                raise InputRefused(
+                    f"cannot undo loading {load.what}: the design was changed since (in the "
+                    "Design editor or by another load); nothing was undone"
+                )
+            if current.q == load.after.q and current.preset == load.after.preset:
+                inputs = replace(
+                    current, params=load.before.inputs.params, q=load.before.inputs.q,
+                    preset=load.before.inputs.preset,
+                )  # fmt: skip
+                self.hand = compute_hand_view(inputs, load.before.design_data)
+                self._notify("hand")
+            else:
+                self.set_design(load.before.inputs.design)
+            return load
+
     def solve_target(self, finger: int, target_mm: object) -> FingertipIKResult:
         """Solve finger ``finger``'s (theta2, theta6, theta7) for a fingertip target (palm
         frame, mm) within the joint stops and free of interference with itself, the palm and
@@ -347,6 +423,7 @@ __all__ = [
     "COUPLED_PARAMETER_SET_LABELS",
     "CoupledFingerInputs",
     "CoupledFingerView",
+    "DesignLoad",
     "HandParams",
     "ReviewState",
     "redesign",
