@@ -105,9 +105,7 @@ def test_a_3_x_3_sweep_run_by_clicking_loads_a_cell_and_the_hand_turns(running_a
         for label, value in (("→ c2 (mm)", c2s[ix]), ("↑ a2 (mm)", a2s[iy])):
             type_keys(slider_row(page, label).locator("input[inputmode=decimal]"), f"{value:g}")
         wait_until(page, lambda: explorer.chosen == (iy, ix), what="the cell to be chosen")
-        page.locator(f'.fv-sweep-chosen[data-iy="{iy}"][data-ix="{ix}"]').wait_for(
-            timeout=10_000
-        )
+        page.locator(f'.fv-sweep-chosen[data-iy="{iy}"][data-ix="{ix}"]').wait_for(timeout=10_000)
         wait_until(page, lambda: explorer.ghost is not None and explorer.ghost.visible,
                    what="the ghost")  # fmt: skip
         page.get_by_text("If loaded").first.wait_for(timeout=10_000)
