@@ -157,7 +157,7 @@ class LatestWorker:
         self._condition = threading.Condition()
         self._stopped = False
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
-        self._thread.start()
+        self._started = False  # the thread starts with the first job
 
     def submit(self, kind: str, job: Callable[[threading.Event], None]) -> threading.Event:
         """Run ``job`` soon; returns its cancel event."""
@@ -170,14 +170,18 @@ class LatestWorker:
             if running is not None:
                 running.set()
             self._pending[kind] = (job, cancel)
+            if not self._started and not self._stopped:
+                self._thread.start()
+                self._started = True
             self._condition.notify_all()
         return cancel
 
     def cancel(self, kind: str) -> bool:
-        """Stop the pending and the running job of ``kind``; True if there was one."""
+        """Tell the pending and the running job of ``kind`` to stop (a pending one still runs,
+        to say it was cancelled); True if there was one."""
         with self._condition:
             found = False
-            old = self._pending.pop(kind, None)
+            old = self._pending.get(kind)
             if old is not None:
                 old[1].set()
                 found = True
@@ -220,8 +224,7 @@ class LatestWorker:
                 kind, (job, cancel) = self._pending.popitem(last=False)
                 self._running[kind] = cancel
             try:
-                if not cancel.is_set():
-                    job(cancel)
+                job(cancel)  # a cancelled job returns at once, saying so
             except Exception:
                 LOG.error("the design explorer's %s job failed", kind, exc_info=True)
             finally:
@@ -586,11 +589,24 @@ class DesignExplorer:
                 self.progress.value = 100.0 * done / total
                 self._say(f"Sweeping: {done} of {total} designs, {elapsed:.1f} s{eta}")
 
-        sweep = design_sweep(
-            request.design, request.x_field, list(request.x_values), request.y_field,
-            list(request.y_values), request.measure, progress=progress, cancel=cancel,
-            **dict(request.options),
-        )  # fmt: skip
+        try:
+            sweep = design_sweep(
+                request.design, request.x_field, list(request.x_values), request.y_field,
+                list(request.y_values), request.measure, progress=progress, cancel=cancel,
+                **dict(request.options),
+            )  # fmt: skip
+        except Exception as error:
+            LOG.error("the design sweep of %s failed", self.session.who(), exc_info=True)
+            with self._lock:
+                if self._request is request and not self.session.closed:
+                    self._request = None
+                    with self.session.client.atomic():
+                        self.progress.visible = False
+                        self.cancel.visible = False
+                        self._say(f"The sweep failed: {type(error).__name__}: {error} "
+                                  "(logged on the server).")  # fmt: skip
+                        self._show_marker()
+            return
         seconds = time.perf_counter() - started
         with self._lock:
             if self._request is not request or self.session.closed:
@@ -853,7 +869,7 @@ class DesignExplorer:
         sentence = core.verdict(candidate.design, self._pose_q(view))
         if cancel.is_set():
             return
-        label = "candidate, not loaded: " + _short_what(candidate)
+        label = "candidate (not loaded)"
         with self._lock:
             if candidate is not self.candidate or self.session.closed:
                 return
@@ -956,9 +972,19 @@ class DesignExplorer:
                 last[0] = now
                 self.suggest_progress.value = min(100.0, 100.0 * done / max(total, 1))
 
-        result = suggest_design(
-            design, names, "home_margin", target, q, progress=progress, cancel=cancel
-        )
+        try:
+            result = suggest_design(
+                design, names, "home_margin", target, q, progress=progress, cancel=cancel
+            )
+        except Exception as error:
+            LOG.error("the suggestion for %s failed", self.session.who(), exc_info=True)
+            if not self.session.closed:
+                with self.session.client.atomic():
+                    self.suggest_progress.visible = False
+                    self.suggest_cancel.visible = False
+                    self._say_suggestion(f"The search failed: {type(error).__name__}: {error} "
+                                         "(logged on the server).")  # fmt: skip
+            return
         seconds = time.perf_counter() - started
         if cancel.is_set() and result.status != core.CANCELLED:
             return
@@ -1033,6 +1059,10 @@ class DesignExplorer:
             self.candidate = candidate
         self._load(candidate)
         self.suggest_apply.visible = False
+        self._say_suggestion(
+            str(self.suggest_text.content).replace("If applied:", "Applied:")
+            + "  \n_Applied to the review; *Undo last design load* reverts it._"
+        )
 
     # -- undo -------------------------------------------------------------------------------
     def undo_load(self) -> None:
@@ -1106,10 +1136,6 @@ def _capital(text: str) -> str:
 def _suggestion_what(result: DesignSuggestion) -> str:
     shown = ", ".join(f"{n} = {value_text(n, new)}" for n, (_, new) in result.changes.items())
     return f"the suggested fix ({shown})"
-
-
-def _short_what(candidate: Candidate) -> str:
-    return re.sub(r"^the (sweep's )?", "", candidate.what)
 
 
 __all__ = ["DEFAULT_POINTS", "DesignExplorer", "LatestWorker", "SweepRequest", "axes_of"]

@@ -58,19 +58,19 @@ MEASURE_LABELS: dict[str, str] = {
 #: What each measure is, in one sentence (the picture's summary says it under the map).
 MEASURE_DEFINITIONS: dict[str, str] = {
     "stable_share": (
-        "share of Figure 11's θ2 × θ6 slice (θ1, θ7 at each design's home) where every "
+        "the share of Figure 11's θ2 × θ6 slice (θ1, θ7 at the design's home) where every "
         "f<sub>i</sub> &gt; 0"
     ),
     "home_margin": (
-        "min<sub>i</sub> f<sub>i</sub> / f10 at each design's home: &gt; 0 every phalanx "
-        "pushes on the object"
+        "min<sub>i</sub> f<sub>i</sub> / f10 at the design's home (&gt; 0: every phalanx "
+        "pushes on the object)"
     ),
     "distal_ratio": (
-        "ρ = (dψ5/dθ7)/(dψ5/dθ6) at home against its band (0, k4/J43): inside, f3 and f4 "
-        "have the same sign"
+        "where ρ = (dψ5/dθ7)/(dψ5/dθ6) at home lies against its band (0, k4/J43), inside "
+        "which f3 and f4 have the same sign"
     ),
     "grasp_score": (
-        "share of the objects the hand holds after closing on each (Ferrari-Canny ε &gt; 0)"
+        "the share of the objects the hand holds after closing on each (Ferrari-Canny ε &gt; 0)"
     ),
 }
 
@@ -380,7 +380,7 @@ def summary_html(sweep: DesignSweep, seconds: float | None = None) -> str:
         ran = f"{total} {noun}"
     if seconds is not None:
         ran += f" in {seconds:.1f} s"
-    lines = [f"{ran}. {MEASURE_DEFINITIONS[sweep.measure]}."]
+    lines = [f"{ran}. Each cell: {MEASURE_DEFINITIONS[sweep.measure]}."]
     best = sweep.best()
     if best is not None:
         iy, ix = best
@@ -418,12 +418,14 @@ def _colour_bar(sweep: DesignSweep, limit: float) -> str:
         if sweep.measure == "home_margin":
             top, top_word = f"+{limit:.2g}", "holds"
             bottom, bottom_word = f"−{limit:.2g}", "lets go"
-        else:
-            top, top_word = f"+{limit:.2g}", "in band"
-            bottom, bottom_word = f"−{limit:.2g}", "outside"
+        else:  # the depth into the band, min(rho, bound - rho) / bound: words say more
+            top, top_word = "inside", "the band"
+            bottom, bottom_word = "outside", ""
         middle = (
             '<div style="position:absolute;left:100%;top:50%;margin-left:21px;'
-            'transform:translateY(-50%)">0</div>'
+            'transform:translateY(-50%)">'
+            + ("edge" if sweep.measure == "distal_ratio" else "0")
+            + "</div>"
         )
     colours = _ramp(sweep, values, limit)
     stops = ", ".join(

@@ -422,6 +422,7 @@ def test_undo_reverts_a_load_exactly_and_refuses_after_another_change(page) -> N
     click(explorer.undo)
     assert app.state.hand is edited
     assert "the design was changed since" in page.messages[-1][1]
+    explorer.wait_idle()  # its ghost is redrawn before the page closes
 
 
 def test_the_sweep_is_per_person_and_loading_is_shared(running_app) -> None:
@@ -445,3 +446,17 @@ def test_the_sweep_is_per_person_and_loading_is_shared(running_app) -> None:
         rho = distal_ratio(design).rho  # the other page's verdict follows the new design
         assert f"rho = {rho:.4g}" in other.verdict.content and rho != distal_ratio(P).rho
         assert not other.undo.disabled  # the undo is the review's
+
+
+def test_a_suggestion_can_be_cancelled(page) -> None:
+    app = page.app
+    explorer = explorer_of(page)
+    type_text(explorer.fields_box, "c2, a2, b2")
+    press_enter(explorer.suggest_form)
+    assert explorer.suggest_cancel.visible
+    click(explorer.suggest_cancel)
+    assert explorer.wait_idle(60)
+    assert explorer.suggestion.status == "cancelled"
+    assert explorer.suggest_text.content.startswith("Suggestion cancelled after")
+    assert not explorer.suggest_apply.visible and not explorer.suggest_cancel.visible
+    assert app.state.hand.inputs.design == P
