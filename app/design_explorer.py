@@ -271,7 +271,8 @@ class DesignExplorer:
         self._verdict_key: tuple | None = None
         self._design_shown: SphericalFingerParams | None = None
         self._undo_shown: object = ()
-        self._box_shown: dict[str, str] = {}
+        self._box_shown: dict[int, str] = {}  # id(box) -> the text last accepted
+        self._suggest_where, self._suggest_seconds = "home", 0.0
         self.sweeps = LatestWorker(f"fingerviz-sweep-{session.id}")
         self.suggestions = LatestWorker(f"fingerviz-suggest-{session.id}")
         self.light = LatestWorker(f"fingerviz-ghost-{session.id}")
@@ -661,7 +662,8 @@ class DesignExplorer:
                 slider.min, slider.max, slider.step = low, high, step
                 # the box beside the slider shows a cell's value to about 3 digits (the
                 # readout below gives it in full)
-                slider.precision = int(min(max(math.ceil(-math.log10(step)) + 1, 0), 4))
+                digits = math.ceil(-math.log10(step)) + 1 if not axis.categorical else 0
+                slider.precision = int(min(max(digits, 0), 4))
                 slider.visible = True
             finally:
                 self._local.syncing = False
@@ -1011,8 +1013,7 @@ class DesignExplorer:
         result = self.suggestion
         if result is None:
             return
-        where = getattr(self, "_suggest_where", "home")
-        seconds = getattr(self, "_suggest_seconds", 0.0)
+        where, seconds = self._suggest_where, self._suggest_seconds
         changes = "; ".join(change_text(n, old, new) for n, (old, new) in result.changes.items())
         if result.status == "ok" and not result.changes:
             lines = [f"The design in use already reaches min f_i / f10 = {result.value:.3f} ≥ "
