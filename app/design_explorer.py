@@ -737,6 +737,13 @@ class DesignExplorer:
                 lines.append("This is the design in use.")
             elif pending:
                 lines.append("<i>computing its ghost …</i>")
+        x_now, y_now = getattr(current, sweep.x_field), getattr(current, sweep.y_field)
+        if picture.design_position(x_now, y_now) is None:
+            lines.append(
+                f"<i>The design in use ({sweep.x_field} = {value_text(sweep.x_field, x_now)}, "
+                f"{sweep.y_field} = {value_text(sweep.y_field, y_now)}) lies outside this "
+                "map.</i>"
+            )
         others = [n for n in _differing_fields(sweep.params, current)
                   if n not in (sweep.x_field, sweep.y_field)]  # fmt: skip
         if others:

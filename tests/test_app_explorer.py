@@ -460,3 +460,51 @@ def test_a_suggestion_can_be_cancelled(page) -> None:
     assert explorer.suggest_text.content.startswith("Suggestion cancelled after")
     assert not explorer.suggest_apply.visible and not explorer.suggest_cancel.visible
     assert app.state.hand.inputs.design == P
+
+
+def test_a_map_that_misses_the_design_in_use_says_so(page) -> None:
+    explorer = explorer_of(page)
+    set_sweep(explorer, "distal_ratio", x=("20", "24", "3"), y=("30", "50", "3"))
+    click(explorer.run)
+    explorer.wait_idle()
+    assert "fv-sweep-current" not in explorer.marker.content  # no ring: c2 = 16 mm is off it
+    assert "c2 = 16 mm, a2 = 38 mm) lies outside this map" in explorer.cell.content
+    best = explorer.picture.sweep.best()
+    assert explorer.chosen == best  # the map opens on its best cell instead
+    set_sweep(explorer, "distal_ratio", x=("8", "24", "3"))
+    click(explorer.run)
+    explorer.wait_idle()
+    # The ring sits where c2 = 16 mm, a2 = 38 mm fall among the cell centres (i + 0.5) / n.
+    x = ((16.0 - 8.0) / (24.0 - 8.0) * 2 + 0.5) / 3
+    y = 1.0 - ((38.0 - 30.0) / (50.0 - 30.0) * 2 + 0.5) / 3
+    assert f'class="fv-sweep-current" data-x="{x:.5f}" data-y="{y:.5f}"' in explorer.marker.content
+
+
+def test_the_black_line_is_where_the_measure_changes_sign(page) -> None:
+    """Every vertex of the drawn line lies on a grid edge where the home margin, interpolated
+    linearly between the two cells' values computed here, is 0."""
+    explorer = explorer_of(page)
+    set_sweep(explorer, "home_margin", x=("8", "24", "7"), y=("19", "57", "7"))
+    click(explorer.run)
+    explorer.wait_idle()
+    xs, ys = np.linspace(8.0, 24.0, 7), np.linspace(19.0, 57.0, 7)
+    values = np.array([[home_margin_here(cell_design("c2", x, "a2", y)) for x in xs]
+                       for y in ys])  # fmt: skip
+    assert np.nanmin(values) < 0.0 < np.nanmax(values)
+    path = re.search(r'class="fv-sweep-sign"[^>]*><path d="([^"]+)"', explorer.picture_html.content)
+    assert path, "no sign line drawn"
+    vertices = [
+        tuple(map(float, pair.split(","))) for pair in re.findall(r"[\d.]+,[\d.]+", path.group(1))
+    ]
+    assert len(vertices) >= 2
+    scale = float(np.nanmax(np.abs(values)))
+    for x, y in vertices:
+        col, row = x - 0.5, (7 - y) - 0.5  # cell indices (row 0 = the lowest a2)
+        if abs(col - round(col)) < 2e-3:  # on a vertical grid line: between two rows
+            i, j = round(col), int(np.floor(row))
+            a, b, t = values[j, i], values[min(j + 1, 6), i], row - j
+        else:  # on a horizontal grid line: between two columns
+            j, i = round(row), int(np.floor(col))
+            a, b, t = values[j, i], values[j, min(i + 1, 6)], col - i
+        assert a * b <= 0.0, (x, y, a, b)
+        assert abs(a + t * (b - a)) < 5e-3 * scale, (x, y, a, b, t)
