@@ -367,6 +367,7 @@ class Session:
         with self.client.atomic():
             self.hand_panel.show(view)
             self.hand_panel.design.show(view)
+            self.hand_panel.explorer.show(view)
             self._show_gizmo(view)
             self._request_map(view)
             self.grasp_panel.show_hand_changed()
@@ -466,6 +467,7 @@ class Session:
         self.closed = True
         self.grasp_panel.close()
         self.app.maps.forget(self.id)
+        self.hand_panel.explorer.close()
 
 
 __all__ = ["Session", "fit_camera", "hand_points_m"]
