@@ -42,6 +42,8 @@ COLOUR_OUTSIDE_LIMITS: RGB = (140, 85, 35)
 COLOUR_STRUCTURE: RGB = (95, 130, 190)
 COLOUR_TRANSMISSION: RGB = (90, 90, 100)
 COLOUR_PALM: RGB = (200, 195, 185)
+#: The spherical mechanism: its links drawn as arcs on the sphere about C, its axes through C.
+COLOUR_SPHERICAL: RGB = (120, 60, 170)
 #: The pale middle of the map's colour ramp (f_i = 0).
 COLOUR_ZERO_PALE: RGB = (245, 240, 215)
 
@@ -188,7 +190,8 @@ LEGEND_HTML = (
             _swatch(COLOUR_NEAR_SINGULAR, "near singular: forces not reliable"),
             _swatch(COLOUR_INTERFERENCE, "interference: links collide (impossible)"),
             _swatch(COLOUR_OUTSIDE_LIMITS, "a joint past its stop (impossible)"),
-            _swatch(COLOUR_STRUCTURE, "structure (spherical mechanism)"),
+            _swatch(COLOUR_STRUCTURE, "structure; the straight chords are the contact surfaces"),
+            _swatch(COLOUR_SPHERICAL, "spherical links: arcs about C; the axes through C"),
             _swatch(COLOUR_TRANSMISSION, "transmission (five-bar, RSSR, actuator)"),
         ]
     )

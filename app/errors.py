@@ -14,6 +14,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any, Protocol, TypeVar
 
+from .history import acting
 from .inputs import InputRefused, translate_core_message
 
 LOG = logging.getLogger("fingerviz")
@@ -59,14 +60,17 @@ def guarded(
             of the viser event passed as the callback's first argument is told.
         on_error: called after a failure, e.g. to write the value in use back to the widget that
             holds the refused one.
-        who: names the person in the log line (e.g. "client 3").
+        who: names the person in the log line (e.g. "client 3") and in the review's activity
+            line: every change of the shared review made inside the callback is attributed to
+            them (:func:`app.history.acting`).
     """
 
     def decorate(func: F) -> F:
         @functools.wraps(func)
         def wrapper(*args: Any, **kwargs: Any) -> Any:
             try:
-                return func(*args, **kwargs)
+                with acting(_actor_name(who, args), what):
+                    return func(*args, **kwargs)
             except Exception as error:
                 person = who() if who is not None else "a client"
                 if isinstance(error, ValueError):
@@ -92,3 +96,15 @@ def guarded(
         return wrapper  # type: ignore[return-value]
 
     return decorate
+
+
+def _actor_name(who: Callable[[], str] | None, args: tuple) -> str | None:
+    """Who a callback acts for: ``who()``, else the client of the viser event it was given."""
+    if who is not None:
+        try:
+            return who()
+        except Exception:
+            return None
+    client = getattr(args[0], "client", None) if args else None
+    client_id = getattr(client, "client_id", None)
+    return None if client_id is None else f"client {client_id}"

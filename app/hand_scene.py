@@ -84,8 +84,9 @@ class HandScene:
         """(3, 3) mm: the fingertips in the palm frame."""
         return view.fingertips
 
-    def show(self, view: HandView) -> None:
-        """Push ``view``: link poses and colours."""
+    def show(self, view: HandView, colours: list[list[RGB]] | None = None) -> None:
+        """Push ``view``: link poses and colours (``colours``: per finger, f1..f4's colours
+        to use instead of the forces', e.g. a closing's contacts)."""
         params = view.inputs.params
         if params is not self._params:
             if params.finger != self._params.finger:
@@ -99,8 +100,9 @@ class HandScene:
             self._shown = [None, None, None]
         for i, finger in enumerate(self.fingers):
             # A finger whose pose, status, design and f10 did not change is left as it is.
+            override = None if colours is None else colours[i]
             key = (view.inputs.q[i], view.inputs.f10, id(params), view.statuses[i],
-                   view.colliding[i])  # fmt: skip
+                   view.colliding[i], None if override is None else tuple(override))  # fmt: skip
             if self._shown[i] == key:
                 continue
             self.colours[i] = finger.show(
@@ -108,6 +110,7 @@ class HandScene:
                 _index(view.forces, i),
                 status=view.statuses[i],
                 colliding=view.colliding[i],
+                colours=override,
                 **self.demand,
             )
             self._shown[i] = key

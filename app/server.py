@@ -18,6 +18,8 @@ import viser
 from .coupled_scene import CoupledFingerScene
 from .errors import guarded
 from .hand_scene import DEMANDED, HandScene
+from .history import acting
+from .room import ReviewRoom
 from .session import PANEL_WIDTH_PX, VIEWS, Session, fit_camera, hand_points_m
 from .stability_image import MapService
 from .state import ReviewState
@@ -53,6 +55,7 @@ class FingervizApp:
         self.server.scene.add_light_ambient("/lights/ambient", intensity=1.2)
         self.server.scene.add_light_hemisphere("/lights/sky", intensity=1.0)
         self.state = ReviewState()
+        self.room = ReviewRoom(self)  # names, presenter mode, the activity line
         self.maps = MapService()
         self.sessions: dict[int, Session] = {}
         self._sessions_lock = threading.Lock()
@@ -89,7 +92,10 @@ class FingervizApp:
     def _wire(self) -> None:
         @guarded("the coupled finger's target gizmo")
         def on_coupled_drag(event: viser.TransformControlsEvent) -> None:
-            self.state.set_coupled(target_mm=tuple(scene_to_mm(event.target.position)))
+            session = self.sessions.get(event.client_id)
+            who = session.name if session is not None else f"client {event.client_id}"
+            with acting(who, "the coupled finger's target gizmo"):
+                self.state.set_coupled(target_mm=tuple(scene_to_mm(event.target.position)))
 
         self.coupled_scene.gizmo.on_update(on_coupled_drag)
 

@@ -31,9 +31,11 @@ from .errors import guarded, notify_client
 from .hand_panel import HandPanel
 from .hand_scene import HandScene
 from .hand_state import FINGER_CHOICES, HandView
+from .review_panel import ActivityBar, ReviewPanel
 from .spatial_finger_scene import TOGGLE_GROUPS
 from .stability_image import MapPicture, MapRequest
 from .state import CoupledFingerView
+from .tour import TourPanel
 from .units import mm_to_scene, scene_to_mm
 
 if TYPE_CHECKING:
@@ -47,7 +49,7 @@ COLOUR_TARGET_MISSED = (235, 120, 20)
 #: Display toggles: name -> label (the hand's defaults come from the scene's groups).
 TOGGLE_LABELS = {
     "show_transmission": "Show transmission",
-    "show_spherical": "Show spherical axes and arcs",
+    "show_spherical": "Show the spherical axes through C",
     "show_arrows": "Show force arrows",
     "show_labels": "Show force labels",
     "show_names": "Show finger names",
@@ -153,6 +155,7 @@ class Session:
         self.app = app
         self.client = client
         self.id = client.client_id
+        self.name = f"client {self.id}"  # what the others see; set in the Review tab
         self.gui = gui = client.gui
         self.scene = client.scene
         self.selected = "all"
@@ -164,6 +167,7 @@ class Session:
         self._target_pose: tuple | None = None
         self.messages: list[tuple[str, str]] = []  # what this person was told (newest last)
         self._shadows: dict[str, viser.FrameHandle] = {}
+        self._tour_shadows: dict[str, viser.FrameHandle] = {}
         self._map_wanted: MapRequest | None = None
         self._map_lock = threading.Lock()
         self._workspace: viser.PointCloudHandle | None = None
@@ -171,6 +175,7 @@ class Session:
         with client.atomic():
             gui.add_html(TITLE_HTML)
             self.views = gui.add_button_group("View", options=("Hand", "Coupled", "Top", "Side"))
+            self.activity = ActivityBar(self, gui)
             tabs = gui.add_tab_group()
             with tabs.add_tab("Hand", icon=None):
                 self.hand_panel = HandPanel(self, gui)
@@ -181,16 +186,30 @@ class Session:
                     }
             with tabs.add_tab("Coupled finger", icon=None):
                 self.coupled_panel = CoupledFingerPanel(self, gui)
+            with tabs.add_tab("Review", icon=None):
+                self.review_panel = ReviewPanel(self, gui)
+            with tabs.add_tab("Tour", icon=None):
+                self.tour = TourPanel(self, gui)
             self._build_scene()
         on_view = guarded("the view buttons", self.tell, who=self.who)(self.frame)
         self.views.on_click(lambda _e: on_view(self.views.value.lower()))
         for name, box in self.toggle_boxes.items():
             handler = guarded("a display toggle", self.tell, who=self.who)(self._toggle_handler)
             box.on_update(lambda _e, name=name, handler=handler: handler(name))
+        client.camera.on_update(lambda _camera: app.room.presenter_moved(self))
 
     # -- identity and messages -------------------------------------------------------------
     def who(self) -> str:
-        return f"client {self.id}"
+        """This person's name (``client N`` until they set one), for logs and the activity."""
+        return self.name
+
+    def set_name(self, name: str) -> None:
+        """The name the others see (already cleaned: :func:`app.review_panel.clean_name`)."""
+        if name == self.name:
+            return
+        LOG.info("%s is now called %r", self.name, name)
+        self.name = name
+        self.app.room.renamed(self)
 
     def tell(self, title: str, body: str, level: str = "error") -> None:
         """Tell this person (a notification on their page only)."""
@@ -283,6 +302,8 @@ class Session:
         with self.client.atomic():
             if name == "show_coupled":
                 self._shadow("/coupled", shown, default=True)
+            elif self.tour.active:
+                pass  # the tour has set the hand aside: applied when it ends (show_shared)
             else:
                 group, default = TOGGLE_GROUPS[name]
                 for i in range(3):
@@ -302,6 +323,44 @@ class Session:
             self._shadows[name] = self.scene.add_frame(
                 name, show_axes=False, visible=shown, position=position
             )
+
+    # -- the tour: this person's view of the shared scene set aside -------------------------
+    def hide_shared(self, names: tuple[str, ...]) -> None:
+        """Hide the shared scene nodes ``names`` for this person only (the tour draws its own
+        scene): the display toggles' shadows are set aside, one hidden client-scoped frame
+        shadows each name. :meth:`show_shared` undoes it."""
+        with self.client.atomic():
+            for name in [n for n in self._shadows if n.startswith("/hand/")]:
+                self._shadows.pop(name).remove()
+            for name in names:
+                self._tour_shadows[name] = self.scene.add_frame(
+                    name, show_axes=False, visible=False, position=self._shadow_position(name)
+                )
+            self.gizmo.visible = False
+            self.miss_line.visible = False
+            if self._workspace is not None and self._workspace.visible:
+                self._workspace.visible = False
+                self._workspace_hidden = True
+
+    def show_shared(self) -> None:
+        """The shared scene again, as this person's display toggles show it."""
+        with self.client.atomic():
+            for shadow in self._tour_shadows.values():
+                shadow.remove()
+            self._tour_shadows.clear()
+            for name, (group, default) in TOGGLE_GROUPS.items():
+                for i in range(3):
+                    self._shadow(f"/hand/finger_{i + 1}/{group}", self.toggles[name], default)
+            if getattr(self, "_workspace_hidden", False) and self._workspace is not None:
+                self._workspace.visible = True
+            self._workspace_hidden = False
+            self._show_gizmo(self.app.state.hand)
+
+    def _shadow_position(self, name: str) -> tuple[float, float, float]:
+        """Where the shared node ``name`` stands relative to its parent (a shadow must too)."""
+        if name == "/coupled/target":
+            return tuple(self.app.coupled_scene.gizmo.position)  # type: ignore[return-value]
+        return (0.0, 0.0, 0.0)
 
     def set_workspace_visible(self, visible: bool) -> None:
         view = self.app.state.coupled
@@ -364,7 +423,7 @@ class Session:
             self._request_map(view)
 
     def _show_gizmo(self, view: HandView) -> None:
-        single = self.selected != "all"
+        single = self.selected != "all" and not self.tour.active
         if self.gizmo.visible != single:
             self.gizmo.visible = single
         if not single:
@@ -452,6 +511,9 @@ class Session:
     def close(self) -> None:
         self.closed = True
         self.app.maps.forget(self.id)
+        self.tour.close()
+        self.review_panel.close()
+        self.app.room.left(self)
 
 
 __all__ = ["Session", "fit_camera", "hand_points_m"]

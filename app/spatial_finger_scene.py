@@ -22,7 +22,6 @@ import viser.transforms as vtf
 from kinematics.hand import HandPose
 from kinematics.spherical_finger import (
     LINK_NAMES,
-    POINT_NAMES,
     ContactForces,
     SphericalFingerParams,
     finger_geometry,
@@ -32,22 +31,25 @@ from kinematics.spherical_finger import (
 from .colours import (
     COLOUR_INTERFERENCE,
     COLOUR_PALM,
+    COLOUR_SPHERICAL,
     COLOUR_STRUCTURE,
     COLOUR_TRANSMISSION,
     COLOUR_UNDEFINED,
     RGB,
     force_colours,
 )
-from .hand_meshes import FORCE_LINKS, TRANSMISSION_LINKS, link_meshes, patch_mesh
+from .hand_meshes import (
+    FORCE_LINKS,
+    TRANSMISSION_LINKS,
+    link_meshes,
+    patch_mesh,
+    spherical_arc_meshes,
+    spherical_axis_meshes,
+)
 from .units import mm_to_scene
 
 #: The longest force arrow (mm): each finger's arrows are scaled by f_i / max_j |f_j|.
 ARROW_MAX_MM = 40.0
-#: Overlay of the spherical mechanism: its joint axes through C are drawn to this multiple of R.
-AXIS_EXTENT = 1.25
-_ARC_SAMPLES = 16
-_SPHERICAL_JOINTS = ("O2", "O3", "O4", "O5")
-_ARCS = (("O2", "O3"), ("O3", "O4"), ("O4", "O5"), ("O5", "O2"))
 
 #: The display toggles: the group frame each hides, and whether the shared scene shows it.
 TOGGLE_GROUPS: dict[str, tuple[str, bool]] = {
@@ -57,43 +59,6 @@ TOGGLE_GROUPS: dict[str, tuple[str, bool]] = {
     "show_labels": ("labels", False),
     "show_names": ("names", True),
 }
-
-
-def _index(name: str) -> int:
-    return POINT_NAMES.index(name)
-
-
-_C = _index("C")
-_JOINTS = [_index(name) for name in _SPHERICAL_JOINTS]
-_ARC_FROM = [_index(a) for a, _ in _ARCS]
-_ARC_TO = [_index(b) for _, b in _ARCS]
-
-
-def spherical_overlay_segments(points_mm: np.ndarray) -> np.ndarray:
-    """Line segments (mm) of the spherical mechanism: joint axes through C and the four arcs.
-
-    Args:
-        points_mm: ``(N, 3)`` the named points of one pose (:data:`POINT_NAMES` order).
-
-    Returns:
-        ``(4 + 4 * _ARC_SAMPLES, 2, 3)`` mm.
-    """
-    c = points_mm[_C]
-    axes = points_mm[_JOINTS] - c  # (4, 3)
-    axis_segments = np.stack([np.broadcast_to(c, axes.shape), c + AXIS_EXTENT * axes], axis=1)
-    u = points_mm[_ARC_FROM] - c  # (4, 3): the four arcs at once
-    v = points_mm[_ARC_TO] - c
-    radius = np.linalg.norm(u, axis=1)
-    uv = np.einsum("ij,ij->i", u, v)
-    angle = np.arccos(np.clip(uv / (radius * np.linalg.norm(v, axis=1)), -1.0, 1.0))
-    w = v - (uv / radius**2)[:, None] * u
-    w_norm = np.linalg.norm(w, axis=1)
-    w = np.where((w_norm > 1e-12)[:, None], w / np.maximum(w_norm, 1e-300)[:, None], 0.0)
-    w = w * radius[:, None]
-    t = np.linspace(0.0, 1.0, _ARC_SAMPLES + 1)[None, :, None] * angle[:, None, None]
-    arcs = c + np.cos(t) * u[:, None, :] + np.sin(t) * w[:, None, :]  # (4, S + 1, 3)
-    arc_segments = np.stack([arcs[:, :-1], arcs[:, 1:]], axis=2).reshape(-1, 2, 3)
-    return np.concatenate([axis_segments, arc_segments], axis=0)
 
 
 def _link_colour(link: str) -> RGB:
@@ -116,6 +81,8 @@ class SpatialFingerNodes:
             group: scene.add_frame(f"{root}/{group}", show_axes=False, visible=shown)
             for group, shown in TOGGLE_GROUPS.values()
         }
+        #: The structure's group (no toggle: the tour hides it for one person).
+        self.groups["links"] = scene.add_frame(f"{root}/links", show_axes=False)
         self.links: dict[str, viser.MeshHandle] = {}
         self._colours: dict[str, RGB] = {}
         self._patch_colours: list[RGB] = []
@@ -167,13 +134,33 @@ class SpatialFingerNodes:
             )
             for k in range(4)
         ]
-        self.spherical = scene.add_line_segments(
-            f"{root}/overlay/spherical",
-            points=mm_to_scene(spherical_overlay_segments(home.points)).astype(np.float32),
-            colors=np.array((120, 60, 170), dtype=np.uint8),
-            thickness=2.0,
-            thickness_units="screen",
-        )
+        # The spherical links drawn as arcs on the sphere about C: each a child of its link's
+        # node (rigid in it: a pose change moves it with the link, at no cost).
+        self.arcs = {
+            link: scene.add_mesh_simple(
+                f"{root}/links/{link}/arc",
+                vertices=mm_to_scene(mesh.vertices).astype(np.float32),
+                faces=np.asarray(mesh.faces, dtype=np.uint32),
+                color=COLOUR_SPHERICAL,
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            for link, mesh in spherical_arc_meshes(home).items()
+        }
+        # The joint axes through C (and C itself), in the overlay group (a display toggle):
+        # one node per carrying link, posed with it.
+        self.axes = {
+            link: scene.add_mesh_simple(
+                f"{root}/overlay/axes_{link}",
+                vertices=mm_to_scene(mesh.vertices).astype(np.float32),
+                faces=np.asarray(mesh.faces, dtype=np.uint32),
+                color=COLOUR_SPHERICAL,
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            for link, mesh in spherical_axis_meshes(home).items()
+        }
+        self._axes_poses: dict[str, tuple] = {}
 
     def rebuild(self, params: SphericalFingerParams) -> None:
         """A new design: regenerate every link's vertices and place the patches again (same
@@ -187,6 +174,11 @@ class SpatialFingerNodes:
             frame = home.link_frames[LINK_NAMES.index(link)]
             local = np.linalg.solve(frame, np.append(home.contact_points[k], 1.0))[:3]
             patch.position = tuple(mm_to_scene(local))
+        for meshes, handles in ((spherical_arc_meshes(home), self.arcs),
+                                (spherical_axis_meshes(home), self.axes)):  # fmt: skip
+            for link, mesh in meshes.items():
+                handles[link].vertices = mm_to_scene(mesh.vertices).astype(np.float32)
+                handles[link].faces = np.asarray(mesh.faces, dtype=np.uint32)
 
     def _set_colour(self, link: str, colour: RGB) -> None:
         if self._colours.get(link) != colour:
@@ -206,6 +198,7 @@ class SpatialFingerNodes:
         overlay: bool = True,
         arrows: bool = True,
         labels: bool = False,
+        colours: list[RGB] | None = None,
     ) -> list[RGB]:
         """Pose the links of one finger and colour them; return f1..f4's colours.
 
@@ -216,13 +209,16 @@ class SpatialFingerNodes:
         the phalanges take its colour instead of the forces' (interference: the links named in
         ``colliding`` are magenta, the other phalanges grey). ``overlay``, ``arrows``,
         ``labels``: whether anyone shows them (their nodes are updated only then).
+        ``colours``: f1..f4's colours to use instead of the forces' (a closing colours the links
+        that touch its object).
 
         Where the pose cannot be assembled the geometry's numbers are finite but meaningless:
         the links are left where they are and only the colours (grey) change.
         """
         ok_geometry = str(geometry.status) == "ok"
         ok_forces = bool(forces.ok) and status == "ok"
-        colours = force_colours(forces.f, bool(forces.ok), forces.f10, status)
+        if colours is None:
+            colours = force_colours(forces.f, bool(forces.ok), forces.f10, status)
         if status == "interference" and colliding:
             colours = [
                 COLOUR_INTERFERENCE if link in colliding else COLOUR_UNDEFINED
@@ -243,9 +239,13 @@ class SpatialFingerNodes:
                 handle.wxyz = wxyz[index]
                 self._poses[link] = pose
             if overlay:
-                self.spherical.points = mm_to_scene(
-                    spherical_overlay_segments(geometry.points)
-                ).astype(np.float32)
+                for link, handle in self.axes.items():
+                    index = LINK_NAMES.index(link)
+                    pose = (tuple(positions[index]), tuple(wxyz[index]))
+                    if self._axes_poses.get(link) != pose:
+                        handle.position = positions[index]
+                        handle.wxyz = wxyz[index]
+                        self._axes_poses[link] = pose
         if ok_geometry and arrows:
             f = np.asarray(forces.f, dtype=float)
             largest = float(np.max(np.abs(f))) if ok_forces else 0.0

@@ -39,6 +39,7 @@ from .hand_state import (
     compute_hand_view,
     default_hand_inputs,
 )
+from .history import ReviewHistory, current_actor
 from .inputs import CONTACT_LINKS, InputRefused
 
 #: The coupled finger's parameter sets offered in the GUI (label -> params).
@@ -125,6 +126,17 @@ def compute_coupled_view(inputs: CoupledFingerInputs) -> CoupledFingerView:
 Listener = Callable[["ReviewState", str], None]
 
 
+@dataclass(frozen=True)
+class ReviewInputs:
+    """A snapshot of everything the reviewers share and can change (what a review file holds,
+    what Undo puts back): the hand's inputs (design, pose, f10, preset) and the coupled
+    finger's. ``grasp`` is the grasp settings where the app holds them (None otherwise)."""
+
+    hand: HandInputs
+    coupled: CoupledFingerInputs
+    grasp: object | None = None
+
+
 @dataclass
 class ReviewState:
     """The shared, mutable review state (one per server)."""
@@ -135,6 +147,11 @@ class ReviewState:
     hand: HandView = field(default_factory=lambda: compute_hand_view(default_hand_inputs()))
     _listeners: list[Listener] = field(default_factory=list, repr=False)
     _lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
+    #: Who changed what, and Undo (:mod:`app.history`).
+    history: ReviewHistory = field(default_factory=ReviewHistory, repr=False)
+
+    def __post_init__(self) -> None:
+        self.history.reset(self.inputs())
 
     def subscribe(self, listener: Listener) -> None:
         """Call ``listener(state, part)`` after every change (and not now)."""
@@ -142,8 +159,51 @@ class ReviewState:
             self._listeners.append(listener)
 
     def _notify(self, part: str) -> None:
+        self.history.observe(self.inputs())
         for listener in list(self._listeners):
             listener(self, part)
+
+    # -- snapshots: review files and Undo ------------------------------------------------
+    def inputs(self) -> ReviewInputs:
+        """What the reviewers share now (a frozen snapshot)."""
+        return ReviewInputs(hand=self.hand.inputs, coupled=self.coupled.inputs)
+
+    def restore(self, inputs: ReviewInputs) -> None:
+        """Put a snapshot back (a loaded review file, Undo): every part that differs is
+        recomputed and its listeners told, as one change.
+
+        Raises:
+            TypeError: not a :class:`ReviewInputs`.
+            ValueError: the hand cannot take the snapshot's design; the state is unchanged.
+        """
+        if not isinstance(inputs, ReviewInputs):
+            raise TypeError(f"inputs must be a ReviewInputs; got {type(inputs).__name__}")
+        with self._lock:
+            parts = []
+            hand, coupled = self.hand, self.coupled
+            if inputs.hand != hand.inputs:
+                data = hand.design_data if inputs.hand.params == hand.inputs.params else None
+                hand = compute_hand_view(inputs.hand, data)
+                parts.append("hand")
+            if inputs.coupled != coupled.inputs:
+                coupled = compute_coupled_view(inputs.coupled)
+                parts.append("coupled")
+            self.hand, self.coupled = hand, coupled
+            for part in parts:
+                self._notify(part)
+
+    def undo(self):
+        """Revert the last change of the shared review (whoever made it): its snapshot before
+        is put back. Returns the change undone (:class:`app.history.Change`), or None when
+        there is nothing to undo."""
+        with self._lock:
+            change = self.history.pop()
+            if change is None:
+                return None
+            with self.history.replaying():
+                self.restore(change.before)
+            self.history.undone(change, current_actor().who)
+            return change
 
     def set_coupled(self, **changes: object) -> CoupledFingerView:
         """Change some of :class:`CoupledFingerInputs`' fields, recompute, notify.
@@ -348,6 +408,7 @@ __all__ = [
     "CoupledFingerInputs",
     "CoupledFingerView",
     "HandParams",
+    "ReviewInputs",
     "ReviewState",
     "redesign",
 ]

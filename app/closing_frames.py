@@ -1,0 +1,209 @@
+"""A closing of the hand as frames to play (the tour, the exported HTML) and as a CSV table.
+
+The physics is :mod:`kinematics.grasp`'s quasi-static closing (``close_finger``,
+``close_hand``); this module only lays its rows out frame by frame for the three fingers
+(:class:`ClosingFrames`), draws its object (:func:`object_mesh`, trimesh) and writes its
+per-step forces (:func:`closing_csv`).
+
+Two closings are offered where the app has no grasp panel of its own:
+
+* :func:`free_closing`: each finger closes from the current pose with nothing to touch
+  (``close_finger(None, ...)``): theta1 turns first, with no actuator force (it has no
+  spring), up to its stop; then the actuator flexes theta6 and theta7 against their springs and
+  stalls at f10. One actuator moves four joints, in an order the springs and stops decide.
+* :func:`case_closing`: one of the core's documented grasp cases (``GRASP_CASES``: "cylinder",
+  "sphere", "ejection"), with its object: the fingers touch it one link after another and the
+  finger planes turn (theta2 yields), the shape adaptation of the paper's spherical mechanism.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import trimesh
+
+from kinematics.grasp import (
+    CONTACT_LINKS,
+    GRASP_CASES,
+    Box,
+    Closing,
+    Cylinder,
+    MeshObject,
+    Sphere,
+    close_finger,
+)
+from kinematics.hand import HandParams
+
+from .colours import COLOUR_PUSHES, COLOUR_STRUCTURE, RGB
+
+#: The object of a closing, drawn translucent.
+COLOUR_OBJECT = (230, 200, 120)
+
+
+@dataclass(frozen=True, eq=False)
+class ClosingFrames:
+    """A closing of the three fingers, frame by frame (a finger that stopped keeps its pose).
+
+    Attributes:
+        postures: ``(T, 3, 4)`` rad.   d0, actuator_force: ``(T, 3)`` mm, N.
+        forces: ``(T, 3, 4)`` N, each link's contact force (0 off contact).
+        in_contact: ``(T, 3, 4)`` bool.   contact_points, contact_normals: ``(T, 3, 4, 3)``.
+        obj: the object (None for the free closing).   title: what it is, in a few words.
+        closings: the three fingers' :class:`kinematics.grasp.Closing` (for the CSV).
+        summary: how it ended, one sentence.
+    """
+
+    postures: np.ndarray
+    d0: np.ndarray
+    actuator_force: np.ndarray
+    forces: np.ndarray
+    in_contact: np.ndarray
+    contact_points: np.ndarray
+    contact_normals: np.ndarray
+    obj: object | None
+    title: str
+    closings: tuple[Closing, ...]
+    summary: str = ""
+
+    @property
+    def count(self) -> int:
+        return int(self.postures.shape[0])
+
+    def colours(self, frame: int) -> list[list[RGB]]:
+        """Per finger, per link f1..f4: green where the link touches the object, the
+        structure's colour elsewhere."""
+        touching = self.in_contact[frame]
+        return [
+            [COLOUR_PUSHES if bool(touching[f, k]) else COLOUR_STRUCTURE for k in range(4)]
+            for f in range(3)
+        ]
+
+
+def _frames(closings: list[Closing], obj: object | None, title: str, summary: str):
+    length = max(len(c.q) for c in closings)
+
+    def padded(values: np.ndarray) -> np.ndarray:
+        values = np.asarray(values)
+        extra = length - values.shape[0]
+        if extra <= 0:
+            return values
+        return np.concatenate([values, np.repeat(values[-1:], extra, axis=0)], axis=0)
+
+    def stack(name: str) -> np.ndarray:
+        return np.stack([padded(getattr(c, name)) for c in closings], axis=1)
+
+    return ClosingFrames(
+        postures=stack("q"), d0=stack("d0"), actuator_force=stack("actuator_force"),
+        forces=stack("forces"), in_contact=stack("in_contact").astype(bool),
+        contact_points=stack("contact_points"), contact_normals=stack("contact_normals"),
+        obj=obj, title=title, closings=tuple(closings), summary=summary,
+    )  # fmt: skip
+
+
+def free_closing(hand: HandParams, start: np.ndarray, f10: float = 1.0) -> ClosingFrames:
+    """Each finger closes freely from ``start`` ((3, 4) rad, within the stops), f10 N.
+
+    Raises:
+        ValueError: a start pose past a joint stop (the core's message).
+    """
+    start = np.asarray(start, dtype=float).reshape(3, 4)
+    closings = [
+        close_finger(None, finger=i, hand=hand, f10=float(f10), start=start[i]) for i in range(3)
+    ]
+    stops = ", ".join(f"finger {i + 1}: {c.stop.replace('_', ' ')}" for i, c in enumerate(closings))
+    return _frames(closings, None, f"free closing at f10 = {f10:g} N", f"ended by {stops}")
+
+
+@lru_cache(maxsize=4)
+def _case(name: str, hand: HandParams):
+    case = GRASP_CASES[name]
+    return case, case.close(hand=hand)
+
+
+def case_closing(name: str, hand: HandParams | None = None) -> ClosingFrames:
+    """The documented grasp case ``name`` (:data:`kinematics.grasp.GRASP_CASES`) for ``hand``
+    (cached: a closing of the hand takes about 2 s).
+
+    Raises:
+        KeyError: an unknown case.  ValueError: the hand cannot close on it (e.g. the object
+            intersects the start pose of this design).
+    """
+    case, grasp = _case(name, HandParams() if hand is None else hand)
+    verdict = "held" if grasp.held else "not held"
+    summary = (
+        f"{verdict}: Ferrari-Canny epsilon {grasp.epsilon:.3g} (mu {grasp.mu:g}); {grasp.reason}"
+    )
+    return _frames(
+        list(grasp.fingers), case.obj, f"the {name} case from the {case.start} preset, "
+        f"f10 = {case.f10:g} N", summary,
+    )  # fmt: skip
+
+
+def object_mesh(obj: object) -> trimesh.Trimesh:
+    """A mesh (mm, palm frame) of a closing's object."""
+    if isinstance(obj, Sphere):
+        mesh = trimesh.creation.icosphere(subdivisions=3, radius=float(obj.radius))
+        mesh.apply_translation(np.asarray(obj.centre, dtype=float))
+        return mesh
+    if isinstance(obj, Cylinder):
+        mesh = trimesh.creation.cylinder(
+            radius=float(obj.radius), height=2.0 * float(obj.half_length), sections=48
+        )
+        axis = np.asarray(obj.axis, dtype=float)
+        mesh.apply_transform(trimesh.geometry.align_vectors([0.0, 0.0, 1.0], axis))
+        mesh.apply_translation(np.asarray(obj.centre, dtype=float))
+        return mesh
+    if isinstance(obj, Box):
+        mesh = trimesh.creation.box(extents=2.0 * np.asarray(obj.half_extents, dtype=float))
+        transform = np.eye(4)
+        if obj.rotation is not None:
+            transform[:3, :3] = np.asarray(obj.rotation, dtype=float)
+        transform[:3, 3] = np.asarray(obj.centre, dtype=float)
+        mesh.apply_transform(transform)
+        return mesh
+    if isinstance(obj, MeshObject):
+        return trimesh.Trimesh(vertices=obj.vertices, faces=obj.faces, process=False)
+    raise TypeError(f"no mesh for an object of type {type(obj).__name__}")
+
+
+CSV_COLUMNS = (
+    "step", "finger", "theta1_deg", "theta2_deg", "theta6_deg", "theta7_deg", "d0_mm",
+    "actuator_force_N",
+    *(f"f_{link}_N" for link in CONTACT_LINKS),
+    *(f"contact_{link}" for link in CONTACT_LINKS),
+)  # fmt: skip
+
+
+def closing_csv(closings: tuple[Closing, ...] | list[Closing]) -> str:
+    """The per-step table of a closing: one row per finger and step (row 0 the start, the
+    last the final state), joints in degrees, d0 mm, the actuator force F and each link's
+    contact force in N (0 off contact), and whether each link touches."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for finger, closing in enumerate(closings):
+        for step in range(len(closing.q)):
+            writer.writerow([
+                step, finger + 1,
+                *(f"{math.degrees(float(v)):.6f}" for v in closing.q[step]),
+                f"{float(closing.d0[step]):.6f}", f"{float(closing.actuator_force[step]):.6g}",
+                *(f"{float(v):.6g}" for v in closing.forces[step]),
+                *(int(bool(v)) for v in closing.in_contact[step]),
+            ])  # fmt: skip
+    return buffer.getvalue()
+
+
+__all__ = [
+    "COLOUR_OBJECT",
+    "CSV_COLUMNS",
+    "ClosingFrames",
+    "case_closing",
+    "closing_csv",
+    "free_closing",
+    "object_mesh",
+]
