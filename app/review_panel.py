@@ -268,7 +268,7 @@ class ReviewPanel:
             raise InputRefused(text)
         try:
             document = ReviewDocument.from_json(content)
-            apply_review(self.session.app.state, document, who=self.session.who_name(),
+            apply_review(self.session.app.state, document, who=self.session.who(),
                          source=shown)  # fmt: skip
         except (ReviewFileError, ValueError) as error:
             text = f"{shown} refused: {error}. The review in use is kept."
