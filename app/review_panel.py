@@ -27,6 +27,7 @@ from __future__ import annotations
 import html
 import logging
 import threading
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -59,6 +60,8 @@ if TYPE_CHECKING:
 
 LOG = logging.getLogger("fingerviz")
 
+#: A change being dragged updates the activity line at most this often (s).
+ACTIVITY_THROTTLE_SECONDS = 0.25
 #: The longest name a person may set (characters).
 NAME_LIMIT = 40
 NO_CHANGE_YET = "_No change to the shared review yet._"
@@ -83,6 +86,11 @@ class ActivityBar:
 
     def __init__(self, session: Session, gui: viser.GuiApi) -> None:
         self.session = session
+        self._lock = threading.Lock()
+        self._pending: Event | None = None
+        self._timer: threading.Timer | None = None
+        self._shown_started: float | None = None
+        self._shown_at = 0.0
         history = session.app.state.history
         last = history.last_event
         self.line = gui.add_markdown(self._text(last))
@@ -107,12 +115,34 @@ class ActivityBar:
             self.session.tell("Undo", "There is nothing to undo.", level="info")
 
     def show(self, event: Event) -> None:
-        content = self._text(event)
-        if self.line.content != content:
-            self.line.content = content
-        disabled = not self.session.app.state.history.can_undo
-        if self.undo.disabled != disabled:
-            self.undo.disabled = disabled
+        """Show ``event``. A change still being made (a drag: the same change, extended) is
+        shown at most every :data:`ACTIVITY_THROTTLE_SECONDS`, its last step always."""
+        with self._lock:
+            self._pending = event
+            now = time.monotonic()
+            continuing = event.kind == "change" and event.change.started == self._shown_started
+            if continuing and now - self._shown_at < ACTIVITY_THROTTLE_SECONDS:
+                if self._timer is None:
+                    self._timer = threading.Timer(ACTIVITY_THROTTLE_SECONDS, self._flush)
+                    self._timer.daemon = True
+                    self._timer.start()
+                return
+        self._flush()
+
+    def _flush(self) -> None:
+        with self._lock:
+            self._timer = None
+            event = self._pending
+            if event is None or self.session.closed:
+                return
+            self._shown_started = event.change.started if event.kind == "change" else None
+            self._shown_at = time.monotonic()
+            content = self._text(event)
+            if self.line.content != content:
+                self.line.content = content
+            disabled = not self.session.app.state.history.can_undo
+            if self.undo.disabled != disabled:
+                self.undo.disabled = disabled
 
 
 class ReviewPanel:
