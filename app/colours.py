@@ -56,6 +56,8 @@ COLOUR_FREE: RGB = (150, 205, 240)
 #: The object of the grasp (drawn translucent) and its contact points.
 COLOUR_OBJECT: RGB = (30, 165, 175)
 COLOUR_CONTACT_POINT: RGB = (25, 25, 30)
+#: The spherical mechanism: its links drawn as arcs on the sphere about C, its axes through C.
+COLOUR_SPHERICAL: RGB = (120, 60, 170)
 #: The pale middle of the map's colour ramp (f_i = 0).
 COLOUR_ZERO_PALE: RGB = (245, 240, 215)
 
@@ -237,7 +239,8 @@ LEGEND_HTML = (
             _swatch(COLOUR_NEAR_SINGULAR, "near singular: forces not reliable"),
             _swatch(COLOUR_INTERFERENCE, "interference: links collide (impossible)"),
             _swatch(COLOUR_OUTSIDE_LIMITS, "a joint past its stop (impossible)"),
-            _swatch(COLOUR_STRUCTURE, "structure (spherical mechanism)"),
+            _swatch(COLOUR_STRUCTURE, "structure; the straight chords are the contact surfaces"),
+            _swatch(COLOUR_SPHERICAL, "spherical links: arcs about C; the axes through C"),
             _swatch(COLOUR_TRANSMISSION, "transmission (five-bar, RSSR, actuator)"),
             _swatch(COLOUR_OBJECT, "the grasped object (translucent)"),
             _swatch(COLOUR_CONTACT_POINT, "a contact point (its arrow: the link's push)"),
