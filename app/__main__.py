@@ -1,13 +1,25 @@
-"""``fingerviz`` / ``python -m app``: serve the app on http://127.0.0.1:8080 until Ctrl-C."""
+"""``fingerviz`` / ``python -m app``: serve the app on http://127.0.0.1:8080 until Ctrl-C.
+
+Closed by default: loopback needs no token; any other ``--host`` needs the access token (random,
+printed in the URL, or ``--token``), checked by :class:`app.gate.AccessGate`; ``--no-token``
+opens it with a loud warning. The review is saved to a per-user state file on every change
+(:mod:`app.persist`); ``--resume`` restores it.
+"""
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
+import socket
 import sys
 import threading
+import time
+from pathlib import Path
 
+from .gate import check_token, new_token
+from .persist import ReviewStore, StateFileError, default_state_path
 from .server import LOOPBACK_HOSTS, FingervizApp
 
 LOG = logging.getLogger("fingerviz")
@@ -21,15 +33,68 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--host",
         default="127.0.0.1",
-        help="address to bind (default 127.0.0.1, this machine only; "
-        "0.0.0.0 serves every network interface, with a warning)",
+        help="address to bind (default 127.0.0.1, this machine only; 0.0.0.0 serves every "
+        "network interface and then requires the access token, see --token)",
     )
     parser.add_argument("--port", type=int, default=8080, help="port to serve on (default 8080)")
     parser.add_argument("--verbose", action="store_true", help="viser's own log lines too")
+    parser.add_argument(
+        "--token",
+        help="the access token a page must carry (default: a random one whenever --host is not "
+        "loopback; at least 16 URL-safe characters). Given with a loopback --host, the "
+        "token is required there too",
+    )
+    parser.add_argument(
+        "--no-token",
+        action="store_true",
+        help="serve a non-loopback --host without an access token: anyone who can reach the "
+        "port drives the review (a loud warning is printed)",
+    )
+    parser.add_argument(
+        "--state-file",
+        type=Path,
+        help=f"where the review is saved on every change (default {default_state_path()})",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="restore the review saved in the state file (after a crash or a restart)",
+    )
+    parser.add_argument(
+        "--no-save", action="store_true", help="do not save the review to the state file"
+    )
     args = parser.parse_args(argv)
     if not 0 <= args.port <= 65535:
         parser.error(f"--port must lie in [0, 65535]; got {args.port}")
+    if args.token is not None and args.no_token:
+        parser.error("--token and --no-token contradict each other")
+    if args.token is not None:
+        try:
+            check_token(args.token)
+        except ValueError as error:
+            parser.error(f"--token: {error}")
+    if args.resume and args.no_save:
+        parser.error("--resume restores the state file, which --no-save leaves alone")
     return args
+
+
+OPEN_WARNING = """
+!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!
+WARNING: --no-token: serving {host}:{port} WITHOUT an access token. Anyone who can reach this
+machine on port {port} can view AND CHANGE the review state; nothing is encrypted (no TLS).
+Leave out --no-token to require a token, or serve loopback only and use an SSH tunnel
+(ssh -L {port}:127.0.0.1:{port} this-host).
+!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!
+"""
+
+
+def choose_token(args: argparse.Namespace) -> str | None:
+    """The access token the app requires, or None (loopback without --token, or --no-token)."""
+    if args.no_token:
+        return None
+    if args.token is not None:
+        return args.token
+    return None if args.host in LOOPBACK_HOSTS else new_token()
 
 
 def _stop_on_signals() -> None:
@@ -48,24 +113,70 @@ def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         _stop_on_signals()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    if args.host not in LOOPBACK_HOSTS:
-        print(
-            f"WARNING: binding to {args.host}: anyone who can reach this machine on port "
-            f"{args.port} can view and change the review state (there is no authentication).",
-            file=sys.stderr,
-        )
+    token = choose_token(args)
+    if args.host not in LOOPBACK_HOSTS and token is None:
+        print(OPEN_WARNING.format(host=args.host, port=args.port), file=sys.stderr, flush=True)
+    store: ReviewStore | None = None
+    saved = None
+    if not args.no_save:
+        path = args.state_file or default_state_path()
+        store = ReviewStore(path, keep_previous=not args.resume)
+        if args.resume:
+            try:
+                saved = store.load()
+            except StateFileError as error:
+                store.close()
+                print(f"fingerviz: cannot resume: {error}", file=sys.stderr)
+                return 2
+            if saved is None:
+                print(f"fingerviz: no review saved at {path}: starting a new one", flush=True)
+        elif path.exists():
+            when = time.strftime("%Y-%m-%d %H:%M", time.localtime(path.stat().st_mtime))
+            print(
+                f"fingerviz: a review saved {when} is in {path}; `fingerviz --resume` restores "
+                f"it (it is kept as {store.previous_path.name} once this review changes)",
+                flush=True,
+            )
     app: FingervizApp | None = None
     try:  # Ctrl-C is honoured during start-up too
-        app = FingervizApp(host=args.host, port=args.port, verbose=args.verbose)
+        app = FingervizApp(host=args.host, port=args.port, verbose=args.verbose, token=token)
+        if store is not None:
+            if saved is not None:
+                store.serializer.restore(app.state, saved)
+                print(f"fingerviz: restored the review saved in {store.path}", flush=True)
+            store.attach(app.state)
         print(f"fingerviz serving at {app.url}  (Ctrl-C to stop)", flush=True)
+        if args.host in ("0.0.0.0", "::"):
+            shown = f"http://{socket.gethostname()}:{app.port}"
+            if token is not None:
+                shown += f"/?token={token}"
+            print(f"  from another machine: {shown}", flush=True)
+        if store is not None:
+            print(f"  the review is saved to {store.path} on every change", flush=True)
         threading.Event().wait()
     except KeyboardInterrupt:
         print("\nstopping fingerviz", flush=True)
     finally:
         if app is not None:
             app.stop()
+        if store is not None:
+            store.close()
     return 0
 
 
+def cli() -> None:
+    """The ``fingerviz`` command: :func:`main`, then exit at once.
+
+    Once :func:`main` has stopped the servers and written the review, nothing is left to do;
+    the interpreter's own finalisation (tearing down the scene's objects and the server
+    threads) measured 1-3.5 s after a page had been connected, so the process ends with
+    :func:`os._exit` after flushing its output (SIGTERM to exit within 1 s)."""
+    code = main()
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

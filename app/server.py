@@ -17,6 +17,7 @@ import viser
 
 from .coupled_scene import CoupledFingerScene
 from .errors import guarded
+from .gate import AccessGate, check_token
 from .hand_scene import DEMANDED, HandScene
 from .session import PANEL_WIDTH_PX, VIEWS, Session, fit_camera, hand_points_m
 from .stability_image import MapService
@@ -38,11 +39,35 @@ INITIAL_FOV = np.radians(50.0)
 class FingervizApp:
     """The running app: ``FingervizApp(port=8080)`` starts serving at once."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, *, verbose: bool = False):
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        *,
+        verbose: bool = False,
+        token: str | None = None,
+    ):
+        """``token``: None serves viser itself on ``host:port`` (loopback is the default; the
+        CLI refuses a wider bind without a token unless told ``--no-token``); a token puts
+        viser on an internal loopback port behind :class:`app.gate.AccessGate` on
+        ``host:port``, which admits only a page or websocket that carries it."""
         self.host = host
+        self.token = token
+        self.gate: AccessGate | None = None
         self.started_at = time.perf_counter()
-        self.server = viser.ViserServer(host=host, port=port, verbose=verbose, label="fingerviz")
-        self.port = self.server.get_port()
+        if token is not None:
+            check_token(token)
+            self.server = viser.ViserServer(
+                host="127.0.0.1", port=0, verbose=verbose, label="fingerviz"
+            )
+            self.internal_port = self.server.get_port()
+            self.gate = AccessGate(host, port, self.internal_port, token).start()
+            self.port = self.gate.port
+        else:
+            self.server = viser.ViserServer(
+                host=host, port=port, verbose=verbose, label="fingerviz"
+            )
+            self.port = self.internal_port = self.server.get_port()
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.server.scene.set_up_direction("+z")
         # Software-rendered browsers (no GPU) redraw far faster without shadow maps.
@@ -172,10 +197,17 @@ class FingervizApp:
 
     @property
     def url(self) -> str:
+        """The page's address on this machine (with the access token when there is one)."""
         host = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
+        if ":" in host:
+            host = f"[{host}]"
+        if self.token is not None:
+            return f"http://{host}:{self.port}/?token={self.token}"
         return f"http://{host}:{self.port}"
 
     def stop(self) -> None:
+        if self.gate is not None:
+            self.gate.stop()
         self.maps.stop()
         self.server.stop()
 

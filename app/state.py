@@ -289,6 +289,28 @@ class ReviewState:
             self._notify("hand")
             return self.hand
 
+    def restore(
+        self, hand: HandInputs | None = None, coupled: CoupledFingerInputs | None = None
+    ) -> None:
+        """Put saved inputs back (``fingerviz --resume``, a loaded review): the views are
+        recomputed and the listeners told, as for any change. The inputs were validated
+        when they were built (their constructors check them).
+
+        Raises:
+            TypeError: not a HandInputs / CoupledFingerInputs.
+        """
+        if hand is not None and not isinstance(hand, HandInputs):
+            raise TypeError(f"hand must be a HandInputs; got {type(hand).__name__}")
+        if coupled is not None and not isinstance(coupled, CoupledFingerInputs):
+            raise TypeError(f"coupled must be a CoupledFingerInputs; got {type(coupled).__name__}")
+        with self._lock:
+            if coupled is not None and coupled != self.coupled.inputs:
+                self.coupled = compute_coupled_view(coupled)
+                self._notify("coupled")
+            if hand is not None and hand != self.hand.inputs:
+                self.hand = compute_hand_view(hand)
+                self._notify("hand")
+
     def solve_target(self, finger: int, target_mm: object) -> FingertipIKResult:
         """Solve finger ``finger``'s (theta2, theta6, theta7) for a fingertip target (palm
         frame, mm) within the joint stops and free of interference with itself, the palm and
