@@ -108,6 +108,46 @@ def _stop_on_signals() -> None:
     signal.signal(signal.SIGTERM, interrupt)
 
 
+def open_store(args: argparse.Namespace) -> tuple[ReviewStore | None, object]:
+    """The state file's store (None with ``--no-save``) and, with ``--resume``, what it holds
+    (None if nothing was saved).
+
+    Raises:
+        StateFileError: ``--resume`` and the file cannot be restored (it is left as it is).
+    """
+    if args.no_save:
+        return None, None
+    path = args.state_file or default_state_path()
+    store = ReviewStore(path, keep_previous=not args.resume)
+    saved = None
+    if args.resume:
+        try:
+            saved = store.load()
+        except StateFileError:
+            store.close()
+            raise
+        if saved is None:
+            print(f"fingerviz: no review saved at {path}: starting a new one", flush=True)
+    elif path.exists():
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(path.stat().st_mtime))
+        print(
+            f"fingerviz: a review saved {when} is in {path}; `fingerviz --resume` restores "
+            f"it (it is kept as {store.previous_path.name} once this review changes)",
+            flush=True,
+        )
+    return store, saved
+
+
+def attach_store(app: FingervizApp, store: ReviewStore | None, saved: object) -> None:
+    """Restore ``saved`` (if any) into the app's state, then save every change from now on."""
+    if store is None:
+        return
+    if saved is not None:
+        store.serializer.restore(app.state, saved)
+        print(f"fingerviz: restored the review saved in {store.path}", flush=True)
+    store.attach(app.state)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if threading.current_thread() is threading.main_thread():
@@ -116,35 +156,15 @@ def main(argv: list[str] | None = None) -> int:
     token = choose_token(args)
     if args.host not in LOOPBACK_HOSTS and token is None:
         print(OPEN_WARNING.format(host=args.host, port=args.port), file=sys.stderr, flush=True)
-    store: ReviewStore | None = None
-    saved = None
-    if not args.no_save:
-        path = args.state_file or default_state_path()
-        store = ReviewStore(path, keep_previous=not args.resume)
-        if args.resume:
-            try:
-                saved = store.load()
-            except StateFileError as error:
-                store.close()
-                print(f"fingerviz: cannot resume: {error}", file=sys.stderr)
-                return 2
-            if saved is None:
-                print(f"fingerviz: no review saved at {path}: starting a new one", flush=True)
-        elif path.exists():
-            when = time.strftime("%Y-%m-%d %H:%M", time.localtime(path.stat().st_mtime))
-            print(
-                f"fingerviz: a review saved {when} is in {path}; `fingerviz --resume` restores "
-                f"it (it is kept as {store.previous_path.name} once this review changes)",
-                flush=True,
-            )
+    try:
+        store, saved = open_store(args)
+    except StateFileError as error:
+        print(f"fingerviz: cannot resume: {error}", file=sys.stderr)
+        return 2
     app: FingervizApp | None = None
     try:  # Ctrl-C is honoured during start-up too
         app = FingervizApp(host=args.host, port=args.port, verbose=args.verbose, token=token)
-        if store is not None:
-            if saved is not None:
-                store.serializer.restore(app.state, saved)
-                print(f"fingerviz: restored the review saved in {store.path}", flush=True)
-            store.attach(app.state)
+        attach_store(app, store, saved)
         print(f"fingerviz serving at {app.url}  (Ctrl-C to stop)", flush=True)
         if args.host in ("0.0.0.0", "::"):
             shown = f"http://{socket.gethostname()}:{app.port}"

@@ -8,12 +8,26 @@ every message the server sends it, without drawing anything.
 from __future__ import annotations
 
 import asyncio
+import atexit
+import os
+import shutil
 import socket
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
 
 import pytest
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Every app a test starts (in-process or a ``fingerviz`` subprocess) saves its review
+    under a temporary XDG_STATE_HOME, never in the user's ~/.local/state."""
+    if "FINGERVIZ_TEST_STATE" not in os.environ:
+        folder = tempfile.mkdtemp(prefix="fingerviz-test-state-")
+        atexit.register(shutil.rmtree, folder, True)
+        os.environ["FINGERVIZ_TEST_STATE"] = folder
+        os.environ["XDG_STATE_HOME"] = folder
 
 
 def free_port() -> int:
@@ -113,6 +127,22 @@ def running_app() -> Iterator[object]:
     from app.server import FingervizApp
 
     app = FingervizApp(host="127.0.0.1", port=free_port())
+    try:
+        yield app
+    finally:
+        app.stop()
+
+
+#: The access token of :func:`gated_app`.
+GATE_TOKEN = "review-token-0123456789abcdef"
+
+
+@pytest.fixture
+def gated_app() -> Iterator[object]:
+    """The app behind its access gate (token :data:`GATE_TOKEN`) on a free loopback port."""
+    from app.server import FingervizApp
+
+    app = FingervizApp(host="127.0.0.1", port=free_port(), token=GATE_TOKEN)
     try:
         yield app
     finally:

@@ -208,7 +208,7 @@ def test_the_ghost_is_a_shell_around_the_finger(page) -> None:
 def test_cli_serves_on_loopback_and_warns_for_a_wider_bind() -> None:
     port = free_port()
     process = subprocess.Popen(
-        [sys.executable, "-m", "app", "--host", "0.0.0.0", "--port", str(port)],
+        [sys.executable, "-m", "app", "--host", "0.0.0.0", "--port", str(port), "--no-token"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -237,7 +237,7 @@ def test_cli_serves_on_loopback_and_warns_for_a_wider_bind() -> None:
         process.send_signal(2)  # Ctrl-C
         out, err = process.communicate(timeout=20)
     assert process.returncode == 0, err
-    assert "WARNING: binding to 0.0.0.0" in err
+    assert "WARNING: --no-token: serving 0.0.0.0" in err  # the token case: tests/test_gate.py
     assert f":{port}" in first_line + out
 
 
