@@ -10,6 +10,7 @@ import logging
 import re
 import subprocess
 import sys
+import threading
 import time
 import urllib.error
 import urllib.request
@@ -38,6 +39,25 @@ def base(app) -> str:
     return f"http://127.0.0.1:{app.port}"
 
 
+def run_async(coroutine):
+    """``asyncio.run(coroutine)`` in a thread of its own: a test earlier in the session (a
+    browser test's Playwright) may leave an event loop running in this thread."""
+    outcome: dict[str, object] = {}
+
+    def target() -> None:
+        try:
+            outcome["value"] = asyncio.run(coroutine)
+        except BaseException as error:  # re-raised in the test's thread
+            outcome["error"] = error
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    thread.join()
+    if "error" in outcome:
+        raise outcome["error"]  # type: ignore[misc]
+    return outcome["value"]
+
+
 def ws_status(url: str, headers: dict[str, str] | None = None) -> int:
     """The HTTP status of a websocket handshake at ``url`` (101 if it opened)."""
 
@@ -51,7 +71,7 @@ def ws_status(url: str, headers: dict[str, str] | None = None) -> int:
         except websockets.exceptions.InvalidStatus as error:
             return error.response.status_code
 
-    return asyncio.run(attempt())
+    return run_async(attempt())
 
 
 def test_tokens_are_random_long_and_checked() -> None:
@@ -145,7 +165,7 @@ def test_an_upstream_close_reaches_the_page() -> None:
                     pass
                 return ws.close_code
 
-        assert asyncio.run(attempt()) == 1002
+        assert run_async(attempt()) == 1002
     finally:
         app.stop()
 
