@@ -1026,6 +1026,13 @@ _SITE_RADII = _RADII[_SITE_LINK]
 #: constraint (a contact at O7 is the intermediate's; two equal constraints would make the KKT
 #: system singular).
 _SHARED_CAP = 3 * CONTACT_LINKS.index("distal") + 0
+#: An interior site that ties with an end (to _TIE_MM) stays a site while it lies at least
+#: _TIE_MARGIN of the segment from both ends: the link lies flat on a face narrower than itself,
+#: from that end to the face's edge, a line contact whose two ends are the end cap and the
+#: interior point (strictly lower would make the interior site vanish at the line contact's own
+#: solution, where the two are equal to rounding).
+_TIE_MM = 1e-9
+_TIE_MARGIN = 0.02
 assert (
     _CAPSULES[CONTACT_LINKS.index("distal")][0] == _CAPSULES[CONTACT_LINKS.index("intermediate")][1]
 )
@@ -1263,7 +1270,10 @@ def _contact_sites(ev: _Evaluation, obj: _Object) -> None:
     s[2::3] = s_i
     phi = phi_q[_SITE_QUERY]
     valid = _SITE_VALID.copy()
-    valid[2::3] = (s_i > 0.0) & (s_i < 1.0) & (phi[2::3] < np.minimum(phi[0::3], phi[1::3]) - 1e-12)
+    lowest_end = np.minimum(phi[0::3], phi[1::3])
+    valid[2::3] = ((s_i > 0.0) & (s_i < 1.0) & (phi[2::3] < lowest_end - 1e-12)) | (
+        (s_i >= _TIE_MARGIN) & (s_i <= 1.0 - _TIE_MARGIN) & (phi[2::3] <= lowest_end + _TIE_MM)
+    )  # a flat contact from an end to a point inside (a face narrower than the link): a tie
     weights = _SITE_WEIGHTS.copy()  # the ends' rows are fixed; the interior points' vary
     weights[_INTERIOR_ROWS, _SEG_A] = 1.0 - s_i
     weights[_INTERIOR_ROWS, _SEG_B] = s_i
@@ -2119,7 +2129,9 @@ def _first_state(problem: _Problem, start: np.ndarray) -> _State | None:
     )
 
 
-def _step(problem: _Problem, states: list[_State], target: float) -> _State | None:
+def _guess(problem: _Problem, states: list[_State], target: float) -> np.ndarray:
+    """The next step's starting pose: extrapolated through the last states with the same
+    active set (cubic in d0), else along the tangent of the last."""
     previous = states[-1]
     same = 1
     while (
@@ -2147,6 +2159,12 @@ def _step(problem: _Problem, states: list[_State], target: float) -> _State | No
             last = float(np.abs(states[-1].q - states[-2].q).max())
             if float(np.abs(guess - previous.q).max()) > max(5.0 * last, 0.05):
                 guess = previous.q  # a tangent from a poor Hessian: start where we are
+    return guess
+
+
+def _step(problem: _Problem, states: list[_State], target: float) -> _State | None:
+    previous = states[-1]
+    guess = _guess(problem, states, target)
     state = problem.solve(guess, previous.sites, previous.limits, _DISPLACEMENT, target,
                           _STEP_TOLERANCE)  # fmt: skip
     if state is None:  # the active set changes: start from none, constraints enter as violated
@@ -2154,6 +2172,37 @@ def _step(problem: _Problem, states: list[_State], target: float) -> _State | No
     if state is None:
         state = problem.fallback(previous.q, _DISPLACEMENT, target, _STEP_TOLERANCE)
     return state
+
+
+#: An interior contact whose point moves along its link by more than this share of the link
+#: between two steps has jumped (:func:`_contact_jump`).
+_JUMP = 0.25
+
+
+def _contact_jump(problem: _Problem, states: list[_State], target: float) -> str | None:
+    """Why a step that could not be solved failed, where the cause is the model's: a link in
+    contact at an interior point whose nearest point to the object jumps along the link towards
+    the step (the link rolls over a flat face narrower than itself, from one edge of the face to
+    the other). Between the two the link lies flat on the face, a line contact between two
+    points inside the link, which the sites (the link's two end caps and one interior point)
+    cannot carry, so no pose of the step is an equilibrium of the model. None otherwise."""
+    previous = states[-1]
+    if problem.obj is None:
+        return None
+    ev = problem.evaluate(_guess(problem, states, target))
+    for link in range(_LINK_COUNT):
+        i = 3 * link + 2
+        if i not in previous.sites or not ev.valid[i]:
+            continue
+        s_before, s_after = float(previous.ev.s[i]), float(ev.s[i])
+        if abs(s_after - s_before) > _JUMP and ev.g[i] < -_FEASIBILITY_MM:
+            name = CONTACT_LINKS[link].replace("_", " ")
+            return (
+                f"the {name}'s contact jumps along it from s = {s_before:.2f} to {s_after:.2f} "
+                "of its length: the link rolls over a flat face narrower than itself, and a line "
+                "contact between two points inside a link is not modelled"
+            )
+    return None
 
 
 def _final_at_stall(problem: _Problem, before: _State, after: _State) -> _State | None:
@@ -2277,6 +2326,7 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True,
     d_end = _closed_length(frame, start)
     stop = "stroke_end"
     final = None
+    failure = ""
     for step in range(1, steps + 1):
         hooks.tell(offset + step - 1)
         if d_end >= d_start:
@@ -2284,6 +2334,11 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True,
         target = d_start - step * (d_start - d_end) / steps
         state = _step(problem, states, target)
         if state is None:
+            jump = _contact_jump(problem, states, target)
+            if jump is not None:
+                failure = f"step {step} could not be solved: {jump}"
+                stop = "not_converged"
+                break
             stop = "joint_limit" if states[-1].limits else "blocked"
             break
         state = problem.settle(state, _DISPLACEMENT, target, _STEP_TOLERANCE)
@@ -2295,10 +2350,13 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True,
             break
         states.append(state)
     hooks.tell(offset + steps)
-    if stop != "stall":
+    if stop not in ("stall", "not_converged"):
         final = _final_at_end(problem, states[-1])
     status, reason = Status.OK, ""
-    if final is None:
+    if failure:
+        status = Status.NOT_CONVERGED
+        reason = f"finger {frame.finger + 1}: {failure}; the rows end at the last solved step"
+    elif final is None:
         status, stop = Status.NOT_CONVERGED, "not_converged"
         reason = (
             f"finger {frame.finger + 1}: the final force balance (F = {f10:g} N) could not be "

@@ -69,15 +69,33 @@ def _hand_q(q: np.ndarray, finger: int) -> np.ndarray:
     return full
 
 
-def _site_gap(q: np.ndarray, obj, finger: int, link: int, site: int) -> float:
+def _site_gap(q: np.ndarray, obj, finger: int, link: int, site: int, s: float | None = None):
     """The gap of one contact site through public functions only: for the interior site, the
-    link's distance (``link_distances``); for an end cap, the object's signed distance at the
-    end point (``hand_pose``) minus the capsule's radius."""
-    if site == 2:
+    link's distance (``link_distances``), or, given ``s``, the object's signed distance at the
+    link's point A + s (B - A) held fixed (``hand_pose``) minus the capsule's radius; for an
+    end cap, the same at the end point."""
+    if site == 2 and s is None:
         return float(link_distances(q, obj, finger)[link])
     pose = hand_pose(_hand_q(q, finger), HAND)
-    point = pose.points[finger, POINT_NAMES.index(CAPSULES[link][site])]
+    ends = [pose.points[finger, POINT_NAMES.index(CAPSULES[link][i])] for i in (0, 1)]
+    point = ends[site] if site < 2 else ends[0] + s * (ends[1] - ends[0])
     return float(obj.signed_distance(point)) - CAPSULES[link][2]
+
+
+def _interior_parameter(closing, row: int, link: int) -> float | None:
+    """None for a point contact (the interior site alone on its link: ``link_distances`` is
+    smooth there); for a flat contact from an end cap to a point inside the link (a face
+    narrower than the link: the interior site and an end both carry force, where
+    ``link_distances`` has a kink), the interior site's segment parameter s, after checking
+    through public functions that the link's point at s is at the link's distance (a minimiser
+    of the gap along the link, so that the gradient at s held fixed is the envelope's)."""
+    if closing.site_active[row, link].sum() == 1:
+        return None
+    s = float(closing.site_parameters[row, link, 2])
+    q = closing.q[row]
+    gap = _site_gap(q, closing.obj, closing.finger, link, 2, s)
+    assert abs(gap - float(link_distances(q, closing.obj, closing.finger)[link])) <= 1e-9
+    return s
 
 
 def _equilibrium_residual(closing, row: int = -1) -> float:
@@ -92,9 +110,12 @@ def _equilibrium_residual(closing, row: int = -1) -> float:
         for site in range(3):
             force = closing.site_forces[row, link, site]
             if closing.site_active[row, link, site] and force > 0.0:
-                grad_g = _central(
-                    lambda x, k=link, s=site: _site_gap(x, closing.obj, closing.finger, k, s), q
-                )
+                at = _interior_parameter(closing, row, link) if site == 2 else None
+
+                def gap(x, k=link, i=site, s=at):
+                    return _site_gap(x, closing.obj, closing.finger, k, i, s)
+
+                grad_g = _central(gap, q)
                 residual = residual - force * grad_g
                 terms.append(force * grad_g)
     scale = max(float(np.abs(t).max()) for t in terms)
@@ -345,9 +366,10 @@ def test_the_final_state_is_the_equilibrium_with_f10(kind, data) -> None:
         return
     _check_rows(closing)
     if kind == "box" and closing.status == Status.NOT_CONVERGED:
-        # the documented limitation (README, "Open points"): a link lying flat on a face
+        # the documented limitation (README, "Open points"): a link rolling over a face
         # narrower than itself; reported, never a wrong equilibrium (counted below)
         assert "could not be solved" in closing.reason and closing.stop == "not_converged"
+        assert "contact jumps along it" in closing.reason, closing.reason
         return
     assert closing.status != Status.NOT_CONVERGED, closing.reason
     assert closing.actuator_force[-1] == pytest.approx(closing.f10, rel=1e-12)
@@ -360,9 +382,54 @@ def test_the_final_state_is_the_equilibrium_with_f10(kind, data) -> None:
     assert np.all(np.abs(closing.forces * closing.distances) <= 1e-6)
 
 
+def test_a_link_flat_on_a_narrower_face_is_a_line_contact_from_its_end_to_the_edge() -> None:
+    """A box placement (from the seeded scan below) where the intermediate phalanx comes to lie
+    flat on a face narrower than itself, from its start cap to the face's edge: a line contact
+    carried by the start cap and the interior site at the edge, the two equal to rounding at
+    the solution. The closing converges to the force balance with F = f10 (it used to end
+    not_converged: the interior site vanished at the tie and the final solve cycled)."""
+    rotation = _rotation([0.4181, -0.4313, 0.2723, 0.0568])
+    obj = Box([-22.637, -11.635, 53.409], [16.915, 8.294, 8.289], rotation)
+    closing = close_finger(obj, 2, start="neutral")
+    _check_rows(closing)
+    assert closing.stop == "stall", closing.reason
+    assert closing.actuator_force[-1] == pytest.approx(closing.f10, rel=1e-12)
+    link = CONTACT_LINKS.index("intermediate")
+    assert list(closing.site_active[-1, link]) == [True, False, True]
+    assert np.all(closing.site_forces[-1, link, [0, 2]] > 0.0)
+    s = float(closing.site_parameters[-1, link, 2])
+    assert 0.1 < s < 0.9  # the face's edge, well inside the link
+    # both carry force at zero gap, and the link between them lies on the face: the gap at
+    # sampled points between the two sites is 0 (to the solve's tolerance), beyond s it grows
+    q = closing.q[-1]
+    between = [_site_gap(q, obj, 2, link, 2, t) for t in np.linspace(0.0, s, 7)]
+    assert max(abs(g) for g in between) < 1e-6
+    assert _site_gap(q, obj, 2, link, 2, min(1.0, s + 0.2)) > 1e-3
+    assert _equilibrium_residual(closing) < 1e-6
+
+
+def test_a_contact_that_jumps_along_its_link_is_reported_not_a_wrong_equilibrium() -> None:
+    """The intermediate phalanx rolls over a face narrower than itself: its contact jumps from
+    one edge of the face to the other (a line contact between two points inside the link,
+    which the sites do not carry). The closing says so: not_converged at that step, the reason
+    naming the link and the jump, every row before it a valid state (no NaN)."""
+    rotation = _rotation([-0.2561, 0.2131, 0.8512, 0.7094])
+    obj = Box([-4.411, 4.501, 67.725], [12.663, 11.101, 12.853], rotation)
+    closing = close_finger(obj, 0, start="cylindrical")
+    _check_rows(closing)
+    assert closing.status == Status.NOT_CONVERGED and closing.stop == "not_converged"
+    assert "could not be solved" in closing.reason
+    assert "intermediate's contact jumps along it" in closing.reason
+    step = int(closing.reason.split("step ")[1].split(" ")[0])
+    assert len(closing) == step  # rows 0 .. step - 1: the last solved step ends them
+    assert closing.in_contact[-1, CONTACT_LINKS.index("intermediate")]
+    assert np.all(np.isfinite(closing.actuator_force)) and closing.actuator_force[-1] < closing.f10
+
+
 def test_boxes_rarely_leave_the_final_balance_unsolved() -> None:
     """30 seeded box placements: every closing that converges is in equilibrium with F = f10,
-    and few end as not_converged (measured 3 of these 30; the README's limitation)."""
+    and the few that end as not_converged say why: a contact that jumps along its link (the
+    README's limitation; measured 2 of these 30)."""
     rng = np.random.default_rng(2024)
     failed = solved = 0
     while solved + failed < 30:
@@ -378,12 +445,13 @@ def test_boxes_rarely_leave_the_final_balance_unsolved() -> None:
             continue
         _check_rows(closing)
         if closing.status == Status.NOT_CONVERGED:
+            assert "contact jumps along it" in closing.reason, closing.reason
             failed += 1
             continue
         solved += 1
         assert closing.actuator_force[-1] == pytest.approx(closing.f10, rel=1e-12)
         assert _equilibrium_residual(closing) < 1e-6
-    assert failed <= 5
+    assert failed <= 3
 
 
 def test_the_steps_are_equilibria_too() -> None:
