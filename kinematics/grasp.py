@@ -137,9 +137,20 @@ def _normalise_rows(v: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np
     return unit, norm
 
 
+def _cross3(u, v) -> np.ndarray:
+    """u x v of two 3-vectors (sequences or arrays), without numpy.cross's per-call overhead."""
+    u0, u1, u2 = float(u[0]), float(u[1]), float(u[2])
+    v0, v1, v2 = float(v[0]), float(v[1]), float(v[2])
+    return np.array([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0])
+
+
 def _skew(v: np.ndarray) -> np.ndarray:
     """[v]x: ``_skew(v) @ x = v x x``."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
 
 
 class _Object:
@@ -170,6 +181,10 @@ class _Object:
         hess = (normal[:, :3, :] - normal[:, 3:, :]) / (2 * h)  # [n, j, i] = d n_i / d x_j
         hess = np.swapaxes(hess, 1, 2)
         return 0.5 * (hess + np.swapaxes(hess, 1, 2))
+
+    def _phi_hessian_at(self, x: np.ndarray) -> np.ndarray:
+        """``(3, 3)`` the Hessian of phi at one point ``(3,)`` (:meth:`_phi_hessian`)."""
+        return self._phi_hessian(x[None, :])[0]
 
     # subclasses implement:
     def _points(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -232,6 +247,14 @@ class Sphere(_Object):
         unit, dist = _normalise_rows(p - self.centre, np.array([0.0, 0.0, 1.0]))
         eye = np.eye(3)[None, :, :]
         return (eye - unit[:, :, None] * unit[:, None, :]) / np.maximum(dist, 1e-12)[:, None, None]
+
+    def _phi_hessian_at(self, x: np.ndarray) -> np.ndarray:
+        d = x - self.centre
+        dist = math.sqrt(float(d @ d))
+        if dist <= 1e-300:
+            return self._phi_hessian(x[None, :])[0]
+        u = d / dist
+        return (_EYE3 - np.outer(u, u)) / max(dist, 1e-12)
 
     def _minimisers(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         d = b - a
@@ -1110,6 +1133,40 @@ class _Evaluation:
         self._point_hessians[i] = t
         return t
 
+    def point_hessian_along(self, i: int, m: np.ndarray) -> np.ndarray:
+        """``(4, 4)`` the second derivatives of the named point i contracted with the vector m
+        (``m . d2 x_i / dq dq``, what a site's Hessian needs of :meth:`point_hessian`), from
+        the same structure in a few dot products: ``m . (u x v) = v . (m x u)`` and
+        ``u x (u x v) = u (u . v) - v`` for a unit u."""
+        p, jac, fr = self.points, self.jacobians, self.frame
+        m0, m1, m2 = float(m[0]), float(m[1]), float(m[2])
+        h = np.zeros((4, 4))
+        if i in _ON_COUPLER_SET:
+            w, w_dot = self.coupler_rates()
+            r = p[i] - p[_C]
+            wr = _cross3(w, r)
+            h[1, 1] = float(m @ (_cross3(w_dot, r) + _cross3(w, wr)))
+            mixed = _cross3((m0, m1, m2), w) @ jac[i, :, 2:]  # m . (w x J_6), m . (w x J_7)
+            h[1, 2:] = mixed
+            h[2:, 1] = mixed
+            if i == _O7 or i == _TIP:
+                a = p[_O4] - p[_O3]
+                a = a / math.sqrt(float(a @ a))
+                ma = float(m @ a)
+                v = p[i] - p[_O6]
+                h[2, 2] = ma * float(a @ v) - float(m @ v)
+                if i == _TIP:
+                    v = p[_TIP] - p[_O7]
+                    h[2, 3] = h[3, 2] = h[3, 3] = ma * float(a @ v) - float(m @ v)
+        if i != _P11:
+            e = fr._axis
+            v = p[i] - fr._o1
+            h[0, 0] = float(m @ e) * float(e @ v) - float(m @ v)
+            turned = _cross3((m0, m1, m2), e) @ jac[i, :, 1:]  # m . (e1 x J_j)
+            h[0, 1:] = turned
+            h[1:, 0] = turned
+        return h
+
     def site_hessian(self, i: int) -> np.ndarray:
         """``(4, 4)`` Hessian of site i's g: at an end, ``J^T Phi J + sum_k m_k H(x_k)``
         (Phi: the object's Hessian of phi at x, m = grad phi); inside the segment, with the
@@ -1123,11 +1180,12 @@ class _Evaluation:
         m = -self.normals[i]
         x = (1.0 - s) * self.points[ia] + s * self.points[ib]
         jx = (1.0 - s) * self.jacobians[ia] + s * self.jacobians[ib]
-        phi_h = self.obj._phi_hessian(x[None, :])[0]
-        curvature = (1.0 - s) * self.point_hessian(ia) if s < 1.0 else 0.0
+        phi_h = self.obj._phi_hessian_at(x)
+        h = jx.T @ (phi_h @ jx)
+        if s < 1.0:
+            h = h + (1.0 - s) * self.point_hessian_along(ia, m)
         if s > 0.0:
-            curvature = curvature + s * self.point_hessian(ib)
-        h = jx.T @ phi_h @ jx + (m @ curvature.reshape(3, 16)).reshape(4, 4)
+            h = h + s * self.point_hessian_along(ib, m)
         if kind == 2:
             d = self.points[ib] - self.points[ia]
             g_ss = float(d @ phi_h @ d)
@@ -1312,6 +1370,10 @@ _CONSTRAINT_MM = 1e-7
 #: distance (rad) over which a Hessian is reused.
 _FD_STEP = 1e-6
 _HESSIAN_REUSE = 0.5
+#: the joint distance (rad) from the pose a step's Lagrangian Hessian was formed at within which
+#: the next step's first Newton step uses it (a chord across steps; the constraints and the
+#: residual are always those of the pose itself, so only the rate of convergence depends on it).
+_CHORD_REACH = 0.05
 #: the longest Newton step (rad, infinity norm).
 _TRUST = 0.25
 #: the first move (rad) from a saddle along its direction of negative curvature.
@@ -1371,6 +1433,7 @@ class _State:
     residual: float  # relative stationarity residual
     multipliers: dict
     hessian: np.ndarray | None = None  # the Lagrangian's Hessian the solve last used
+    hessian_q: np.ndarray | None = None  # the pose it was formed at
 
 
 class _Problem:
@@ -1451,7 +1514,7 @@ class _Problem:
         return h
 
     # -- the Newton solve ----------------------------------------------------------------------
-    def solve(self, q, sites, limits, mode, target, tol) -> _State | None:
+    def solve(self, q, sites, limits, mode, target, tol, chord=None) -> _State | None:
         """The KKT point of one step (``mode`` displacement: d0 = target, F unknown) or of the
         force balance (``mode`` force: F = f10), from ``q`` with an active-set guess; None where
         the Newton iteration fails (the caller then tries another start or SLSQP).
@@ -1461,7 +1524,9 @@ class _Problem:
         inactive constraint enters the set, a constraint whose multiplier turns negative
         leaves it (at convergence). Converged: constraints within ``min(tol, 1e-7)`` mm (rad)
         and the stationarity residual within ``tol`` of the size of the terms it balances, with
-        the multipliers re-solved by least squares at the final pose."""
+        the multipliers re-solved by least squares at the final pose. ``chord`` (a
+        previous state of the same active set) lends its Lagrangian Hessian to the first
+        Newton step (formed anew as soon as the iteration slows down)."""
         q = np.array(q, dtype=float)
         sites, limits = list(sites), list(limits)
         changes = 0
@@ -1469,7 +1534,14 @@ class _Problem:
         refreshed_here = False
         c_tol = min(tol, _CONSTRAINT_MM)
         nu_kkt: np.ndarray | None = None
-        h, h_ids = None, None
+        h, h_ids, h_q = None, None, None
+        if chord is not None and chord.hessian is not None:
+            head = ["d0"] if mode == _DISPLACEMENT else []
+            if head + list(chord.sites) + [("limit", c) for c in chord.limits] == head + sites + [
+                ("limit", c) for c in limits
+            ]:
+                h, h_q = chord.hessian, chord.hessian_q
+                h_ids = head + sites + [("limit", c) for c in limits]
         ev = self.evaluate(q)
         for _ in range(_NEWTON_ITERATIONS):
             if ev.status in _UNASSEMBLED:
@@ -1516,7 +1588,8 @@ class _Problem:
                     )
                     if dropped is None:
                         state = self._state(q, ev, sites, limits, ids, nu, r_max / scale)
-                        state.hessian = h if h_ids == ids else None
+                        if h_ids == ids:
+                            state.hessian, state.hessian_q = h, h_q
                         return state
                     if changes >= _ACTIVE_SET_CHANGES:
                         return None
@@ -1549,7 +1622,7 @@ class _Problem:
                 )
                 h = self._lagrangian_hessian(q, ev, ids, nu, mode, force=stale)
                 refreshed_here = refreshed_here or stale
-                h_ids = list(ids)
+                h_ids, h_q = list(ids), q
             m = len(ids)
             kkt = np.zeros((4 + m, 4 + m))
             kkt[:4, :4] = h
@@ -2165,8 +2238,14 @@ def _guess(problem: _Problem, states: list[_State], target: float) -> np.ndarray
 def _step(problem: _Problem, states: list[_State], target: float) -> _State | None:
     previous = states[-1]
     guess = _guess(problem, states, target)
+    chord = None
+    if (
+        previous.hessian_q is not None
+        and float(np.abs(guess - previous.hessian_q).max()) <= _CHORD_REACH
+    ):
+        chord = previous  # its Hessian serves the first Newton step of this one
     state = problem.solve(guess, previous.sites, previous.limits, _DISPLACEMENT, target,
-                          _STEP_TOLERANCE)  # fmt: skip
+                          _STEP_TOLERANCE, chord)  # fmt: skip
     if state is None:  # the active set changes: start from none, constraints enter as violated
         state = problem.solve(guess, (), (), _DISPLACEMENT, target, _STEP_TOLERANCE)
     if state is None:
