@@ -1381,6 +1381,9 @@ _ESCAPE = 0.02
 #: a reduced curvature below this fraction of the largest spring stiffness (from the cached
 #: Hessians) is checked again with fresh ones.
 _CURVATURE_MARGIN = 0.05
+#: d0's Hessian differences (step _FD_STEP) taken this close (rad) to a state count as fresh for
+#: its stability check (the solve's last pose, within the step's tolerance of the state).
+_FRESH_WITHIN = 1e-4
 #: states (same active set) through which the next step's pose is extrapolated (cubic).
 _EXTRAPOLATION_POINTS = 4
 
@@ -1448,6 +1451,7 @@ class _Problem:
         self.limits = frame.limits
         self._hessian: tuple | None = None
         self._k_diag = np.diag(self.k)
+        self._stop_sign = np.array([1.0, -1.0])  # lower stop: q - q_lo; upper: q_hi - q
         self.hessian_refreshes = 0
 
     def evaluate(self, q: np.ndarray) -> _Evaluation:
@@ -1653,14 +1657,13 @@ class _Problem:
             i = int(np.argmin(g))
             if g[i] < worst:
                 worst, which = float(g[i]), i
-        for j in range(4):
-            for side in (0, 1):
-                code = 2 * j + side
-                if code in limits:
-                    continue
-                gap = (ev.q[j] - self.limits[j, 0]) if side == 0 else (self.limits[j, 1] - ev.q[j])
-                if gap < worst:
-                    worst, which = float(gap), ("limit", code)
+        # the stops' gaps in code order 2 j + side (0: q_j - lower, 1: upper - q_j)
+        gaps = (self._stop_sign * (ev.q[:, None] - self.limits)).ravel()
+        if limits:
+            gaps[list(limits)] = np.inf
+        code = int(np.argmin(gaps))
+        if gaps[code] < worst:
+            which = ("limit", code)
         return which
 
     @staticmethod
@@ -1737,8 +1740,9 @@ class _Problem:
         basis = _linalg.null_space(rows)
         if basis.shape[1] == 0:
             return math.inf, None
-        if fresh:
-            self._hessians(state.q, state.ev)
+        if fresh:  # the Lagrangian's Hessian at the state itself, d0's differences near it
+            if self._hessian is None or np.abs(self._hessian[0] - state.q).max() > _FRESH_WITHIN:
+                self._hessians(state.q, state.ev)
             h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
         elif state.hessian is not None:
             h = state.hessian
@@ -1763,7 +1767,7 @@ class _Problem:
         exact = False
         if direction is None or value > _CURVATURE_MARGIN * scale:
             return state
-        if not exact and (self._hessian is None or np.abs(self._hessian[0] - state.q).max() > 0.0):
+        if not exact:
             value, direction = self.curvature(state, mode, fresh=True)
         if direction is None or value >= -1e-6 * scale:
             return state
@@ -2470,19 +2474,18 @@ def _per_link(rows: list[_State]) -> dict:
     g = np.where(valid, np.array([st.ev.g for st in rows]).reshape(n, _LINK_COUNT, _SITES), np.inf)
     sp = np.array([st.ev.object_points for st in rows]).reshape(n, _LINK_COUNT, _SITES, 3)
     sn = np.array([st.ev.normals for st in rows]).reshape(n, _LINK_COUNT, _SITES, 3)
-    points = np.zeros((n, _LINK_COUNT, 3))
-    normals = np.zeros((n, _LINK_COUNT, 3))
-    for r, st in enumerate(rows):
-        for k in range(_LINK_COUNT):
-            if forces[r, k] > 0.0:
-                w = f_sites[r, k] / forces[r, k]
-                points[r, k] = w @ sp[r, k]
-                resultant = f_sites[r, k] @ sn[r, k]
-                normals[r, k] = resultant / np.linalg.norm(resultant)
-            else:
-                sites = [i % _SITES for i in st.sites if i // _SITES == k]
-                c = sites[0] if sites else int(np.argmin(g[r, k]))
-                points[r, k], normals[r, k] = sp[r, k, c], sn[r, k, c]
+    # a loaded link: the centre of pressure of its sites and the direction of their resultant;
+    # else its first active site, or (off contact) its nearest one
+    loaded = forces > 0.0
+    weights = f_sites / np.where(loaded, forces, 1.0)[:, :, None]
+    pressure = np.einsum("nks,nksd->nkd", weights, sp)
+    resultant = np.einsum("nks,nksd->nkd", f_sites, sn)
+    length = np.sqrt((resultant * resultant).sum(axis=2))
+    resultant = resultant / np.where(loaded, length, 1.0)[:, :, None]
+    pick = np.where(active.any(axis=2), np.argmax(active, axis=2), np.argmin(g, axis=2))
+    r_idx, k_idx = np.meshgrid(np.arange(n), np.arange(_LINK_COUNT), indexing="ij")
+    points = np.where(loaded[:, :, None], pressure, sp[r_idx, k_idx, pick])
+    normals = np.where(loaded[:, :, None], resultant, sn[r_idx, k_idx, pick])
     params = np.array([st.ev.s for st in rows]).reshape(n, _LINK_COUNT, _SITES)
     params[:, :, 2] = np.where(valid[:, :, 2], params[:, :, 2], np.nan)
     out.update(distances=g.min(axis=2), points=points, normals=normals, site_points=sp,
