@@ -132,6 +132,8 @@ def _positive(name: str, value: object) -> float:
 def _normalise_rows(v: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit rows of v ``(..., 3)`` and their norms; rows of zero length take ``fallback``."""
     norm = np.sqrt((v * v).sum(axis=-1))
+    if norm.size and float(norm.min()) > 1e-300:
+        return v / norm[..., None], norm
     safe = norm > 1e-300
     unit = np.where(safe[..., None], v / np.where(safe, norm, 1.0)[..., None], fallback)
     return unit, norm
@@ -1014,6 +1016,8 @@ _SEG_A = np.array([_NAMES.index(c[0]) for c in _CAPSULES])
 _SEG_B = np.array([_NAMES.index(c[1]) for c in _CAPSULES])
 _RADII = np.array([c[2] for c in _CAPSULES])
 _END_POINTS = np.array(sorted(set(_SEG_A.tolist()) | set(_SEG_B.tolist())))
+_N_ENDS = _END_POINTS.size
+assert np.array_equal(_END_POINTS, np.arange(_N_ENDS))  # the segments' ends come first
 _P9, _P11 = _NAMES.index("P9"), _NAMES.index("P11")
 _C, _O3, _O4, _O6, _O7, _TIP = (_NAMES.index(n) for n in ("C", "O3", "O4", "O6", "O7", "tip"))
 #: the named points that ride on the spherical 4R's coupler (theta2 turns them about C): the
@@ -1034,15 +1038,10 @@ _SITE_QUERY = np.array(
         for k, kind in zip(_SITE_LINK, _SITE_KIND, strict=True)
     ]
 )  # fmt: skip
-_SITE_ROWS = np.arange(_LINK_COUNT * _SITES)
-#: templates of :func:`_contact_sites`: each site's segment parameter (ends 0 and 1), validity
-#: and the weights of its point on the segment's ends (the interior rows are filled per pose)
+#: templates of :func:`_contact_sites`: each site's segment parameter (ends 0 and 1) and
+#: validity (the interior sites' are filled per pose)
 _SITE_S = np.tile(np.array([0.0, 1.0, 0.0]), _LINK_COUNT)
 _SITE_VALID = np.ones(_LINK_COUNT * _SITES, dtype=bool)
-_SITE_WEIGHTS = np.zeros((_LINK_COUNT * _SITES, len(_NAMES)))
-_SITE_WEIGHTS[_SITE_ROWS[0::3], _SEG_A] = 1.0
-_SITE_WEIGHTS[_SITE_ROWS[1::3], _SEG_B] = 1.0
-_INTERIOR_ROWS = _SITE_ROWS[2::3]
 _SITE_RADII = _RADII[_SITE_LINK]
 #: The phalanges' caps at the knuckle O7 are one sphere (same centre and radius): the distal
 #: phalanx's start site duplicates the intermediate's end site, so only the latter is ever a
@@ -1322,27 +1321,31 @@ def _contact_sites(ev: _Evaluation, obj: _Object) -> None:
     pts, jac = ev.points, ev.jacobians
     a, b = pts[_SEG_A], pts[_SEG_B]
     s_i = obj._minimisers(a, b)
-    query = np.concatenate([pts[_END_POINTS], a + s_i[:, None] * (b - a)])
+    # the query: the segments' end points (the named points 0.._N_ENDS - 1), then the interior
+    # points; a site's value, nearest point and normal are its query row's
+    query = np.empty((_N_ENDS + _LINK_COUNT, 3))
+    query[:_N_ENDS] = pts[:_N_ENDS]
+    query[_N_ENDS:] = a + s_i[:, None] * (b - a)
     phi_q, closest_q, normal_q = obj._points(query)
+    j_a = jac[_SEG_A]
+    j_q = np.empty((_N_ENDS + _LINK_COUNT, 3, 4))
+    j_q[:_N_ENDS] = jac[:_N_ENDS]
+    j_q[_N_ENDS:] = j_a + s_i[:, None, None] * (jac[_SEG_B] - j_a)
+    grad_q = np.matmul(normal_q[:, None, :], j_q)[:, 0, :]
     s = _SITE_S.copy()
     s[2::3] = s_i
-    phi = phi_q[_SITE_QUERY]
+    phi_inside = phi_q[_N_ENDS:]
+    lowest_end = np.minimum(phi_q[_SEG_A], phi_q[_SEG_B])
     valid = _SITE_VALID.copy()
-    lowest_end = np.minimum(phi[0::3], phi[1::3])
-    valid[2::3] = ((s_i > 0.0) & (s_i < 1.0) & (phi[2::3] < lowest_end - 1e-12)) | (
-        (s_i >= _TIE_MARGIN) & (s_i <= 1.0 - _TIE_MARGIN) & (phi[2::3] <= lowest_end + _TIE_MM)
+    valid[2::3] = ((s_i > 0.0) & (s_i < 1.0) & (phi_inside < lowest_end - 1e-12)) | (
+        (s_i >= _TIE_MARGIN) & (s_i <= 1.0 - _TIE_MARGIN) & (phi_inside <= lowest_end + _TIE_MM)
     )  # a flat contact from an end to a point inside (a face narrower than the link): a tie
-    weights = _SITE_WEIGHTS.copy()  # the ends' rows are fixed; the interior points' vary
-    weights[_INTERIOR_ROWS, _SEG_A] = 1.0 - s_i
-    weights[_INTERIOR_ROWS, _SEG_B] = s_i
-    j_site = (weights @ jac.reshape(len(_NAMES), 12)).reshape(-1, 3, 4)
-    m = normal_q[_SITE_QUERY]
-    ev.g = phi - _SITE_RADII
+    ev.g = phi_q[_SITE_QUERY] - _SITE_RADII
     ev.valid = valid
     ev.s = s
-    ev.grad_g = np.matmul(m[:, None, :], j_site)[:, 0, :]
+    ev.grad_g = grad_q[_SITE_QUERY]
     ev.object_points = closest_q[_SITE_QUERY]
-    ev.normals = -m
+    ev.normals = -normal_q[_SITE_QUERY]
 
 
 # --------------------------------------------------------------------------------------------
@@ -1363,6 +1366,9 @@ _MULTIPLIER_TOLERANCE = 1e-9
 #: the size of the terms it balances; the final state is solved tighter.
 _STEP_TOLERANCE = 1e-5
 _FINAL_TOLERANCE = 1e-11
+#: a tightly solved state (the final one) forms its Hessian anew once the residual falls by less
+#: than this factor per Newton step (a chord converges linearly; 0.3 for the steps).
+_FINAL_RATE = 0.05
 #: every solved step meets its constraints (d0 = d0_step, g = 0 at its contacts, the stops)
 #: to this (mm, rad); the final state to _FINAL_TOLERANCE.
 _CONSTRAINT_MM = 1e-7
@@ -1615,7 +1621,7 @@ class _Problem:
             # the Lagrangian's Hessian is formed once per active set and kept while Newton
             # converges fast (a chord method: the pose moves little within a step); anew when
             # the iteration slows down, with d0's differences refreshed once if they are old
-            slow = residual > 0.3 * previous
+            slow = residual > (0.3 if tol >= _STEP_TOLERANCE else _FINAL_RATE) * previous
             previous = residual
             if h_ids != ids or slow:
                 stale = (
