@@ -2256,6 +2256,9 @@ def _step(problem: _Problem, states: list[_State], target: float) -> _State | No
         chord = previous  # its Hessian serves the first Newton step of this one
     state = problem.solve(guess, previous.sites, previous.limits, _DISPLACEMENT, target,
                           _STEP_TOLERANCE, chord)  # fmt: skip
+    if state is None and chord is not None:  # the borrowed Hessian led astray: one of its own
+        state = problem.solve(guess, previous.sites, previous.limits, _DISPLACEMENT, target,
+                              _STEP_TOLERANCE)  # fmt: skip
     if state is None:  # the active set changes: start from none, constraints enter as violated
         state = problem.solve(guess, (), (), _DISPLACEMENT, target, _STEP_TOLERANCE)
     if state is None:
