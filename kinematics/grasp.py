@@ -554,6 +554,19 @@ class Box(_Object):
         s = np.where(none, 1.0, np.where(first == 0, 0.0, np.clip(interp, s_lo, s_hi)))
         x_s = x0 + s[:, None] * dx
         excess = np.maximum(np.abs(x_s) - e, 0.0)
+        # a segment lying flat on a face (its distance the same to _FLAT_MM over an interval):
+        # the minimiser is the end of the interval farthest from the segment's own ends (the
+        # face's edge where a flat contact from an end cap ends; see _contact_sites)
+        d_min = np.sqrt(np.einsum("ij,ij->i", excess, excess))
+        d_knots = np.sqrt(np.einsum("nkj,nkj->nk", exc, exc))
+        flat = d_knots <= (d_min + _FLAT_MM)[:, None]
+        central = np.where(flat, np.minimum(knots, 1.0 - knots), -1.0)
+        best = np.argmax(central, axis=1)
+        better = central[rows, best] > np.minimum(s, 1.0 - s)
+        if np.any(better):
+            s = np.where(better, knots[rows, best], s)
+            x_s = x0 + s[:, None] * dx
+            excess = np.maximum(np.abs(x_s) - e, 0.0)
         # D(s) = 0 (to rounding): the segment reaches the box; its deepest point is inside
         touching = np.einsum("ij,ij->i", excess, excess) <= (1e-12 * (1.0 + e.max())) ** 2
         if np.any(touching):
@@ -1054,6 +1067,9 @@ _SHARED_CAP = 3 * CONTACT_LINKS.index("distal") + 0
 #: interior point (strictly lower would make the interior site vanish at the line contact's own
 #: solution, where the two are equal to rounding).
 _TIE_MM = 1e-9
+#: A box: a segment whose distance to a face varies by less than this (mm) over an interval lies
+#: flat on it (:meth:`Box._minimisers`).
+_FLAT_MM = 1e-9
 _TIE_MARGIN = 0.02
 assert (
     _CAPSULES[CONTACT_LINKS.index("distal")][0] == _CAPSULES[CONTACT_LINKS.index("intermediate")][1]
