@@ -146,11 +146,6 @@ def _cross3(u, v) -> np.ndarray:
     return np.array([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0])
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    """[v]x: ``_skew(v) @ x = v x x``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
 
@@ -1100,7 +1095,6 @@ class _Evaluation:
     frame: Any = None  # the _FingerFrame (for the structural second derivatives)
     obj: Any = None
     _site_hessians: dict = field(default_factory=dict)
-    _point_hessians: dict = field(default_factory=dict)
     _rates: tuple | None = None
     _d0_exact: np.ndarray | None = None
 
@@ -1113,46 +1107,14 @@ class _Evaluation:
             self._rates = (self.coupler_rate, fr._turn(float(self.q[0]) - fr._theta1_home) @ w_dot)
         return self._rates
 
-    def point_hessian(self, i: int) -> np.ndarray:
-        """``(3, 4, 4)`` second derivatives of the named point i, from the mechanism's
-        structure (exact; the coupler's angular acceleration to ~1e-10): theta1 turns
-        everything rigidly about the O1 axis e1; theta2 turns the 4R's coupler (and what rides
-        on it) about C with angular velocity w(theta2); theta6 and theta7 are hinges on the
-        coupler along a = O3 -> O4 (through O6 and O7)."""
-        t = self._point_hessians.get(i)
-        if t is not None:
-            return t
-        p, jac, fr = self.points, self.jacobians, self.frame
-        t = np.zeros((3, 4, 4))
-        if i in _ON_COUPLER_SET:
-            w, w_dot = self.coupler_rates()
-            sw = _skew(w)
-            t[:, 1, 1] = (_skew(w_dot) + sw @ sw) @ (p[i] - p[_C])
-            mixed = sw @ jac[i, :, 2:]  # (3, 2): w x J_6, w x J_7
-            t[:, 1, 2:] = mixed
-            t[:, 2:, 1] = mixed
-            if i == _O7 or i == _TIP:
-                a = p[_O4] - p[_O3]
-                sa = _skew(a / math.sqrt(float(a @ a)))
-                aa = sa @ sa
-                t[:, 2, 2] = aa @ (p[i] - p[_O6])
-                if i == _TIP:
-                    tail = aa @ (p[_TIP] - p[_O7])
-                    t[:, 2, 3] = t[:, 3, 2] = t[:, 3, 3] = tail
-        if i != _P11:
-            se = fr._axis_skew
-            t[:, 0, 0] = fr._axis_skew2 @ (p[i] - fr._o1)
-            turned = se @ jac[i, :, 1:]  # e1 x J_j
-            t[:, 0, 1:] = turned
-            t[:, 1:, 0] = turned
-        self._point_hessians[i] = t
-        return t
-
     def point_hessian_along(self, i: int, m: np.ndarray) -> np.ndarray:
         """``(4, 4)`` the second derivatives of the named point i contracted with the vector m
-        (``m . d2 x_i / dq dq``, what a site's Hessian needs of :meth:`point_hessian`), from
-        the same structure in a few dot products: ``m . (u x v) = v . (m x u)`` and
-        ``u x (u x v) = u (u . v) - v`` for a unit u."""
+        (``m . d2 x_i / dq dq``, what a site's Hessian needs), exact from the mechanism's
+        structure (the coupler's angular acceleration to ~1e-10): theta1 turns everything
+        rigidly about the O1 axis e1; theta2 turns the 4R's coupler (and what rides on it) about
+        C with angular velocity w(theta2); theta6 and theta7 are hinges on the coupler along
+        a = O3 -> O4 (through O6 and O7). In a few dot products: ``m . (u x v) = v . (m x u)``
+        and ``u x (u x v) = u (u . v) - v`` for a unit u."""
         p, jac, fr = self.points, self.jacobians, self.frame
         m0, m1, m2 = float(m[0]), float(m[1]), float(m[2])
         h = np.zeros((4, 4))
@@ -1239,7 +1201,6 @@ class _FingerFrame:
         self._axis_skew = np.array(
             [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
         )
-        self._axis_skew2 = self._axis_skew @ self._axis_skew
         self.limits = hand.joint_limits
         self._axis = axis
         self._theta1_home = float(self.model.home[0])
