@@ -132,14 +132,22 @@ def _positive(name: str, value: object) -> float:
 def _normalise_rows(v: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit rows of v ``(..., 3)`` and their norms; rows of zero length take ``fallback``."""
     norm = np.sqrt((v * v).sum(axis=-1))
+    if norm.size and float(norm.min()) > 1e-300:
+        return v / norm[..., None], norm
     safe = norm > 1e-300
     unit = np.where(safe[..., None], v / np.where(safe, norm, 1.0)[..., None], fallback)
     return unit, norm
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    """[v]x: ``_skew(v) @ x = v x x``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+def _cross3(u, v) -> np.ndarray:
+    """u x v of two 3-vectors (sequences or arrays), without numpy.cross's per-call overhead."""
+    u0, u1, u2 = float(u[0]), float(u[1]), float(u[2])
+    v0, v1, v2 = float(v[0]), float(v[1]), float(v[2])
+    return np.array([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0])
+
+
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
 
 
 class _Object:
@@ -170,6 +178,10 @@ class _Object:
         hess = (normal[:, :3, :] - normal[:, 3:, :]) / (2 * h)  # [n, j, i] = d n_i / d x_j
         hess = np.swapaxes(hess, 1, 2)
         return 0.5 * (hess + np.swapaxes(hess, 1, 2))
+
+    def _phi_hessian_at(self, x: np.ndarray) -> np.ndarray:
+        """``(3, 3)`` the Hessian of phi at one point ``(3,)`` (:meth:`_phi_hessian`)."""
+        return self._phi_hessian(x[None, :])[0]
 
     # subclasses implement:
     def _points(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -232,6 +244,14 @@ class Sphere(_Object):
         unit, dist = _normalise_rows(p - self.centre, np.array([0.0, 0.0, 1.0]))
         eye = np.eye(3)[None, :, :]
         return (eye - unit[:, :, None] * unit[:, None, :]) / np.maximum(dist, 1e-12)[:, None, None]
+
+    def _phi_hessian_at(self, x: np.ndarray) -> np.ndarray:
+        d = x - self.centre
+        dist = math.sqrt(float(d @ d))
+        if dist <= 1e-300:
+            return self._phi_hessian(x[None, :])[0]
+        u = d / dist
+        return (_EYE3 - np.outer(u, u)) / max(dist, 1e-12)
 
     def _minimisers(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         d = b - a
@@ -529,6 +549,19 @@ class Box(_Object):
         s = np.where(none, 1.0, np.where(first == 0, 0.0, np.clip(interp, s_lo, s_hi)))
         x_s = x0 + s[:, None] * dx
         excess = np.maximum(np.abs(x_s) - e, 0.0)
+        # a segment lying flat on a face (its distance the same to _FLAT_MM over an interval):
+        # the minimiser is the end of the interval farthest from the segment's own ends (the
+        # face's edge where a flat contact from an end cap ends; see _contact_sites)
+        d_min = np.sqrt(np.einsum("ij,ij->i", excess, excess))
+        d_knots = np.sqrt(np.einsum("nkj,nkj->nk", exc, exc))
+        flat = d_knots <= (d_min + _FLAT_MM)[:, None]
+        central = np.where(flat, np.minimum(knots, 1.0 - knots), -1.0)
+        best = np.argmax(central, axis=1)
+        better = central[rows, best] > np.minimum(s, 1.0 - s)
+        if np.any(better):
+            s = np.where(better, knots[rows, best], s)
+            x_s = x0 + s[:, None] * dx
+            excess = np.maximum(np.abs(x_s) - e, 0.0)
         # D(s) = 0 (to rounding): the segment reaches the box; its deepest point is inside
         touching = np.einsum("ij,ij->i", excess, excess) <= (1e-12 * (1.0 + e.max())) ** 2
         if np.any(touching):
@@ -991,6 +1024,8 @@ _SEG_A = np.array([_NAMES.index(c[0]) for c in _CAPSULES])
 _SEG_B = np.array([_NAMES.index(c[1]) for c in _CAPSULES])
 _RADII = np.array([c[2] for c in _CAPSULES])
 _END_POINTS = np.array(sorted(set(_SEG_A.tolist()) | set(_SEG_B.tolist())))
+_N_ENDS = _END_POINTS.size
+assert np.array_equal(_END_POINTS, np.arange(_N_ENDS))  # the segments' ends come first
 _P9, _P11 = _NAMES.index("P9"), _NAMES.index("P11")
 _C, _O3, _O4, _O6, _O7, _TIP = (_NAMES.index(n) for n in ("C", "O3", "O4", "O6", "O7", "tip"))
 #: the named points that ride on the spherical 4R's coupler (theta2 turns them about C): the
@@ -1011,21 +1046,26 @@ _SITE_QUERY = np.array(
         for k, kind in zip(_SITE_LINK, _SITE_KIND, strict=True)
     ]
 )  # fmt: skip
-_SITE_ROWS = np.arange(_LINK_COUNT * _SITES)
-#: templates of :func:`_contact_sites`: each site's segment parameter (ends 0 and 1), validity
-#: and the weights of its point on the segment's ends (the interior rows are filled per pose)
+#: templates of :func:`_contact_sites`: each site's segment parameter (ends 0 and 1) and
+#: validity (the interior sites' are filled per pose)
 _SITE_S = np.tile(np.array([0.0, 1.0, 0.0]), _LINK_COUNT)
 _SITE_VALID = np.ones(_LINK_COUNT * _SITES, dtype=bool)
-_SITE_WEIGHTS = np.zeros((_LINK_COUNT * _SITES, len(_NAMES)))
-_SITE_WEIGHTS[_SITE_ROWS[0::3], _SEG_A] = 1.0
-_SITE_WEIGHTS[_SITE_ROWS[1::3], _SEG_B] = 1.0
-_INTERIOR_ROWS = _SITE_ROWS[2::3]
 _SITE_RADII = _RADII[_SITE_LINK]
 #: The phalanges' caps at the knuckle O7 are one sphere (same centre and radius): the distal
 #: phalanx's start site duplicates the intermediate's end site, so only the latter is ever a
 #: constraint (a contact at O7 is the intermediate's; two equal constraints would make the KKT
 #: system singular).
 _SHARED_CAP = 3 * CONTACT_LINKS.index("distal") + 0
+#: An interior site that ties with an end (to _TIE_MM) stays a site while it lies at least
+#: _TIE_MARGIN of the segment from both ends: the link lies flat on a face narrower than itself,
+#: from that end to the face's edge, a line contact whose two ends are the end cap and the
+#: interior point (strictly lower would make the interior site vanish at the line contact's own
+#: solution, where the two are equal to rounding).
+_TIE_MM = 1e-9
+#: A box: a segment whose distance to a face varies by less than this (mm) over an interval lies
+#: flat on it (:meth:`Box._minimisers`).
+_FLAT_MM = 1e-9
+_TIE_MARGIN = 0.02
 assert (
     _CAPSULES[CONTACT_LINKS.index("distal")][0] == _CAPSULES[CONTACT_LINKS.index("intermediate")][1]
 )
@@ -1055,7 +1095,6 @@ class _Evaluation:
     frame: Any = None  # the _FingerFrame (for the structural second derivatives)
     obj: Any = None
     _site_hessians: dict = field(default_factory=dict)
-    _point_hessians: dict = field(default_factory=dict)
     _rates: tuple | None = None
     _d0_exact: np.ndarray | None = None
 
@@ -1068,40 +1107,42 @@ class _Evaluation:
             self._rates = (self.coupler_rate, fr._turn(float(self.q[0]) - fr._theta1_home) @ w_dot)
         return self._rates
 
-    def point_hessian(self, i: int) -> np.ndarray:
-        """``(3, 4, 4)`` second derivatives of the named point i, from the mechanism's
-        structure (exact; the coupler's angular acceleration to ~1e-10): theta1 turns
-        everything rigidly about the O1 axis e1; theta2 turns the 4R's coupler (and what rides
-        on it) about C with angular velocity w(theta2); theta6 and theta7 are hinges on the
-        coupler along a = O3 -> O4 (through O6 and O7)."""
-        t = self._point_hessians.get(i)
-        if t is not None:
-            return t
+    def point_hessian_along(self, i: int, m: np.ndarray) -> np.ndarray:
+        """``(4, 4)`` the second derivatives of the named point i contracted with the vector m
+        (``m . d2 x_i / dq dq``, what a site's Hessian needs), exact from the mechanism's
+        structure (the coupler's angular acceleration to ~1e-10): theta1 turns everything
+        rigidly about the O1 axis e1; theta2 turns the 4R's coupler (and what rides on it) about
+        C with angular velocity w(theta2); theta6 and theta7 are hinges on the coupler along
+        a = O3 -> O4 (through O6 and O7). In a few dot products: ``m . (u x v) = v . (m x u)``
+        and ``u x (u x v) = u (u . v) - v`` for a unit u."""
         p, jac, fr = self.points, self.jacobians, self.frame
-        t = np.zeros((3, 4, 4))
+        m0, m1, m2 = float(m[0]), float(m[1]), float(m[2])
+        h = np.zeros((4, 4))
         if i in _ON_COUPLER_SET:
             w, w_dot = self.coupler_rates()
-            sw = _skew(w)
-            t[:, 1, 1] = (_skew(w_dot) + sw @ sw) @ (p[i] - p[_C])
-            mixed = sw @ jac[i, :, 2:]  # (3, 2): w x J_6, w x J_7
-            t[:, 1, 2:] = mixed
-            t[:, 2:, 1] = mixed
+            r = p[i] - p[_C]
+            wr = _cross3(w, r)
+            h[1, 1] = float(m @ (_cross3(w_dot, r) + _cross3(w, wr)))
+            mixed = _cross3((m0, m1, m2), w) @ jac[i, :, 2:]  # m . (w x J_6), m . (w x J_7)
+            h[1, 2:] = mixed
+            h[2:, 1] = mixed
             if i == _O7 or i == _TIP:
                 a = p[_O4] - p[_O3]
-                sa = _skew(a / math.sqrt(float(a @ a)))
-                aa = sa @ sa
-                t[:, 2, 2] = aa @ (p[i] - p[_O6])
+                a = a / math.sqrt(float(a @ a))
+                ma = float(m @ a)
+                v = p[i] - p[_O6]
+                h[2, 2] = ma * float(a @ v) - float(m @ v)
                 if i == _TIP:
-                    tail = aa @ (p[_TIP] - p[_O7])
-                    t[:, 2, 3] = t[:, 3, 2] = t[:, 3, 3] = tail
+                    v = p[_TIP] - p[_O7]
+                    h[2, 3] = h[3, 2] = h[3, 3] = ma * float(a @ v) - float(m @ v)
         if i != _P11:
-            se = fr._axis_skew
-            t[:, 0, 0] = fr._axis_skew2 @ (p[i] - fr._o1)
-            turned = se @ jac[i, :, 1:]  # e1 x J_j
-            t[:, 0, 1:] = turned
-            t[:, 1:, 0] = turned
-        self._point_hessians[i] = t
-        return t
+            e = fr._axis
+            v = p[i] - fr._o1
+            h[0, 0] = float(m @ e) * float(e @ v) - float(m @ v)
+            turned = _cross3((m0, m1, m2), e) @ jac[i, :, 1:]  # m . (e1 x J_j)
+            h[0, 1:] = turned
+            h[1:, 0] = turned
+        return h
 
     def site_hessian(self, i: int) -> np.ndarray:
         """``(4, 4)`` Hessian of site i's g: at an end, ``J^T Phi J + sum_k m_k H(x_k)``
@@ -1116,11 +1157,12 @@ class _Evaluation:
         m = -self.normals[i]
         x = (1.0 - s) * self.points[ia] + s * self.points[ib]
         jx = (1.0 - s) * self.jacobians[ia] + s * self.jacobians[ib]
-        phi_h = self.obj._phi_hessian(x[None, :])[0]
-        curvature = (1.0 - s) * self.point_hessian(ia) if s < 1.0 else 0.0
+        phi_h = self.obj._phi_hessian_at(x)
+        h = jx.T @ (phi_h @ jx)
+        if s < 1.0:
+            h = h + (1.0 - s) * self.point_hessian_along(ia, m)
         if s > 0.0:
-            curvature = curvature + s * self.point_hessian(ib)
-        h = jx.T @ phi_h @ jx + (m @ curvature.reshape(3, 16)).reshape(4, 4)
+            h = h + s * self.point_hessian_along(ib, m)
         if kind == 2:
             d = self.points[ib] - self.points[ia]
             g_ss = float(d @ phi_h @ d)
@@ -1159,7 +1201,6 @@ class _FingerFrame:
         self._axis_skew = np.array(
             [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
         )
-        self._axis_skew2 = self._axis_skew @ self._axis_skew
         self.limits = hand.joint_limits
         self._axis = axis
         self._theta1_home = float(self.model.home[0])
@@ -1257,24 +1298,31 @@ def _contact_sites(ev: _Evaluation, obj: _Object) -> None:
     pts, jac = ev.points, ev.jacobians
     a, b = pts[_SEG_A], pts[_SEG_B]
     s_i = obj._minimisers(a, b)
-    query = np.concatenate([pts[_END_POINTS], a + s_i[:, None] * (b - a)])
+    # the query: the segments' end points (the named points 0.._N_ENDS - 1), then the interior
+    # points; a site's value, nearest point and normal are its query row's
+    query = np.empty((_N_ENDS + _LINK_COUNT, 3))
+    query[:_N_ENDS] = pts[:_N_ENDS]
+    query[_N_ENDS:] = a + s_i[:, None] * (b - a)
     phi_q, closest_q, normal_q = obj._points(query)
+    j_a = jac[_SEG_A]
+    j_q = np.empty((_N_ENDS + _LINK_COUNT, 3, 4))
+    j_q[:_N_ENDS] = jac[:_N_ENDS]
+    j_q[_N_ENDS:] = j_a + s_i[:, None, None] * (jac[_SEG_B] - j_a)
+    grad_q = np.matmul(normal_q[:, None, :], j_q)[:, 0, :]
     s = _SITE_S.copy()
     s[2::3] = s_i
-    phi = phi_q[_SITE_QUERY]
+    phi_inside = phi_q[_N_ENDS:]
+    lowest_end = np.minimum(phi_q[_SEG_A], phi_q[_SEG_B])
     valid = _SITE_VALID.copy()
-    valid[2::3] = (s_i > 0.0) & (s_i < 1.0) & (phi[2::3] < np.minimum(phi[0::3], phi[1::3]) - 1e-12)
-    weights = _SITE_WEIGHTS.copy()  # the ends' rows are fixed; the interior points' vary
-    weights[_INTERIOR_ROWS, _SEG_A] = 1.0 - s_i
-    weights[_INTERIOR_ROWS, _SEG_B] = s_i
-    j_site = (weights @ jac.reshape(len(_NAMES), 12)).reshape(-1, 3, 4)
-    m = normal_q[_SITE_QUERY]
-    ev.g = phi - _SITE_RADII
+    valid[2::3] = ((s_i > 0.0) & (s_i < 1.0) & (phi_inside < lowest_end - 1e-12)) | (
+        (s_i >= _TIE_MARGIN) & (s_i <= 1.0 - _TIE_MARGIN) & (phi_inside <= lowest_end + _TIE_MM)
+    )  # a flat contact from an end to a point inside (a face narrower than the link): a tie
+    ev.g = phi_q[_SITE_QUERY] - _SITE_RADII
     ev.valid = valid
     ev.s = s
-    ev.grad_g = np.matmul(m[:, None, :], j_site)[:, 0, :]
+    ev.grad_g = grad_q[_SITE_QUERY]
     ev.object_points = closest_q[_SITE_QUERY]
-    ev.normals = -m
+    ev.normals = -normal_q[_SITE_QUERY]
 
 
 # --------------------------------------------------------------------------------------------
@@ -1295,6 +1343,9 @@ _MULTIPLIER_TOLERANCE = 1e-9
 #: the size of the terms it balances; the final state is solved tighter.
 _STEP_TOLERANCE = 1e-5
 _FINAL_TOLERANCE = 1e-11
+#: a tightly solved state (the final one) forms its Hessian anew once the residual falls by less
+#: than this factor per Newton step (a chord converges linearly; 0.3 for the steps).
+_FINAL_RATE = 0.05
 #: every solved step meets its constraints (d0 = d0_step, g = 0 at its contacts, the stops)
 #: to this (mm, rad); the final state to _FINAL_TOLERANCE.
 _CONSTRAINT_MM = 1e-7
@@ -1302,6 +1353,10 @@ _CONSTRAINT_MM = 1e-7
 #: distance (rad) over which a Hessian is reused.
 _FD_STEP = 1e-6
 _HESSIAN_REUSE = 0.5
+#: the joint distance (rad) from the pose a step's Lagrangian Hessian was formed at within which
+#: the next step's first Newton step uses it (a chord across steps; the constraints and the
+#: residual are always those of the pose itself, so only the rate of convergence depends on it).
+_CHORD_REACH = 0.05
 #: the longest Newton step (rad, infinity norm).
 _TRUST = 0.25
 #: the first move (rad) from a saddle along its direction of negative curvature.
@@ -1309,6 +1364,9 @@ _ESCAPE = 0.02
 #: a reduced curvature below this fraction of the largest spring stiffness (from the cached
 #: Hessians) is checked again with fresh ones.
 _CURVATURE_MARGIN = 0.05
+#: d0's Hessian differences (step _FD_STEP) taken this close (rad) to a state count as fresh for
+#: its stability check (the solve's last pose, within the step's tolerance of the state).
+_FRESH_WITHIN = 1e-4
 #: states (same active set) through which the next step's pose is extrapolated (cubic).
 _EXTRAPOLATION_POINTS = 4
 
@@ -1361,6 +1419,7 @@ class _State:
     residual: float  # relative stationarity residual
     multipliers: dict
     hessian: np.ndarray | None = None  # the Lagrangian's Hessian the solve last used
+    hessian_q: np.ndarray | None = None  # the pose it was formed at
 
 
 class _Problem:
@@ -1375,6 +1434,7 @@ class _Problem:
         self.limits = frame.limits
         self._hessian: tuple | None = None
         self._k_diag = np.diag(self.k)
+        self._stop_sign = np.array([1.0, -1.0])  # lower stop: q - q_lo; upper: q_hi - q
         self.hessian_refreshes = 0
 
     def evaluate(self, q: np.ndarray) -> _Evaluation:
@@ -1441,7 +1501,7 @@ class _Problem:
         return h
 
     # -- the Newton solve ----------------------------------------------------------------------
-    def solve(self, q, sites, limits, mode, target, tol) -> _State | None:
+    def solve(self, q, sites, limits, mode, target, tol, chord=None) -> _State | None:
         """The KKT point of one step (``mode`` displacement: d0 = target, F unknown) or of the
         force balance (``mode`` force: F = f10), from ``q`` with an active-set guess; None where
         the Newton iteration fails (the caller then tries another start or SLSQP).
@@ -1451,7 +1511,9 @@ class _Problem:
         inactive constraint enters the set, a constraint whose multiplier turns negative
         leaves it (at convergence). Converged: constraints within ``min(tol, 1e-7)`` mm (rad)
         and the stationarity residual within ``tol`` of the size of the terms it balances, with
-        the multipliers re-solved by least squares at the final pose."""
+        the multipliers re-solved by least squares at the final pose. ``chord`` (a
+        previous state of the same active set) lends its Lagrangian Hessian to the first
+        Newton step (formed anew as soon as the iteration slows down)."""
         q = np.array(q, dtype=float)
         sites, limits = list(sites), list(limits)
         changes = 0
@@ -1459,7 +1521,14 @@ class _Problem:
         refreshed_here = False
         c_tol = min(tol, _CONSTRAINT_MM)
         nu_kkt: np.ndarray | None = None
-        h, h_ids = None, None
+        h, h_ids, h_q = None, None, None
+        if chord is not None and chord.hessian is not None:
+            head = ["d0"] if mode == _DISPLACEMENT else []
+            if head + list(chord.sites) + [("limit", c) for c in chord.limits] == head + sites + [
+                ("limit", c) for c in limits
+            ]:
+                h, h_q = chord.hessian, chord.hessian_q
+                h_ids = head + sites + [("limit", c) for c in limits]
         ev = self.evaluate(q)
         for _ in range(_NEWTON_ITERATIONS):
             if ev.status in _UNASSEMBLED:
@@ -1506,7 +1575,8 @@ class _Problem:
                     )
                     if dropped is None:
                         state = self._state(q, ev, sites, limits, ids, nu, r_max / scale)
-                        state.hessian = h if h_ids == ids else None
+                        if h_ids == ids:
+                            state.hessian, state.hessian_q = h, h_q
                         return state
                     if changes >= _ACTIVE_SET_CHANGES:
                         return None
@@ -1528,7 +1598,7 @@ class _Problem:
             # the Lagrangian's Hessian is formed once per active set and kept while Newton
             # converges fast (a chord method: the pose moves little within a step); anew when
             # the iteration slows down, with d0's differences refreshed once if they are old
-            slow = residual > 0.3 * previous
+            slow = residual > (0.3 if tol >= _STEP_TOLERANCE else _FINAL_RATE) * previous
             previous = residual
             if h_ids != ids or slow:
                 stale = (
@@ -1539,7 +1609,7 @@ class _Problem:
                 )
                 h = self._lagrangian_hessian(q, ev, ids, nu, mode, force=stale)
                 refreshed_here = refreshed_here or stale
-                h_ids = list(ids)
+                h_ids, h_q = list(ids), q
             m = len(ids)
             kkt = np.zeros((4 + m, 4 + m))
             kkt[:4, :4] = h
@@ -1570,14 +1640,13 @@ class _Problem:
             i = int(np.argmin(g))
             if g[i] < worst:
                 worst, which = float(g[i]), i
-        for j in range(4):
-            for side in (0, 1):
-                code = 2 * j + side
-                if code in limits:
-                    continue
-                gap = (ev.q[j] - self.limits[j, 0]) if side == 0 else (self.limits[j, 1] - ev.q[j])
-                if gap < worst:
-                    worst, which = float(gap), ("limit", code)
+        # the stops' gaps in code order 2 j + side (0: q_j - lower, 1: upper - q_j)
+        gaps = (self._stop_sign * (ev.q[:, None] - self.limits)).ravel()
+        if limits:
+            gaps[list(limits)] = np.inf
+        code = int(np.argmin(gaps))
+        if gaps[code] < worst:
+            which = ("limit", code)
         return which
 
     @staticmethod
@@ -1654,8 +1723,9 @@ class _Problem:
         basis = _linalg.null_space(rows)
         if basis.shape[1] == 0:
             return math.inf, None
-        if fresh:
-            self._hessians(state.q, state.ev)
+        if fresh:  # the Lagrangian's Hessian at the state itself, d0's differences near it
+            if self._hessian is None or np.abs(self._hessian[0] - state.q).max() > _FRESH_WITHIN:
+                self._hessians(state.q, state.ev)
             h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
         elif state.hessian is not None:
             h = state.hessian
@@ -1680,7 +1750,7 @@ class _Problem:
         exact = False
         if direction is None or value > _CURVATURE_MARGIN * scale:
             return state
-        if not exact and (self._hessian is None or np.abs(self._hessian[0] - state.q).max() > 0.0):
+        if not exact:
             value, direction = self.curvature(state, mode, fresh=True)
         if direction is None or value >= -1e-6 * scale:
             return state
@@ -2119,7 +2189,9 @@ def _first_state(problem: _Problem, start: np.ndarray) -> _State | None:
     )
 
 
-def _step(problem: _Problem, states: list[_State], target: float) -> _State | None:
+def _guess(problem: _Problem, states: list[_State], target: float) -> np.ndarray:
+    """The next step's starting pose: extrapolated through the last states with the same
+    active set (cubic in d0), else along the tangent of the last."""
     previous = states[-1]
     same = 1
     while (
@@ -2147,13 +2219,59 @@ def _step(problem: _Problem, states: list[_State], target: float) -> _State | No
             last = float(np.abs(states[-1].q - states[-2].q).max())
             if float(np.abs(guess - previous.q).max()) > max(5.0 * last, 0.05):
                 guess = previous.q  # a tangent from a poor Hessian: start where we are
+    return guess
+
+
+def _step(problem: _Problem, states: list[_State], target: float) -> _State | None:
+    previous = states[-1]
+    guess = _guess(problem, states, target)
+    chord = None
+    if (
+        previous.hessian_q is not None
+        and float(np.abs(guess - previous.hessian_q).max()) <= _CHORD_REACH
+    ):
+        chord = previous  # its Hessian serves the first Newton step of this one
     state = problem.solve(guess, previous.sites, previous.limits, _DISPLACEMENT, target,
-                          _STEP_TOLERANCE)  # fmt: skip
+                          _STEP_TOLERANCE, chord)  # fmt: skip
+    if state is None and chord is not None:  # the borrowed Hessian led astray: one of its own
+        state = problem.solve(guess, previous.sites, previous.limits, _DISPLACEMENT, target,
+                              _STEP_TOLERANCE)  # fmt: skip
     if state is None:  # the active set changes: start from none, constraints enter as violated
         state = problem.solve(guess, (), (), _DISPLACEMENT, target, _STEP_TOLERANCE)
     if state is None:
         state = problem.fallback(previous.q, _DISPLACEMENT, target, _STEP_TOLERANCE)
     return state
+
+
+#: An interior contact whose point moves along its link by more than this share of the link
+#: between two steps has jumped (:func:`_contact_jump`).
+_JUMP = 0.25
+
+
+def _contact_jump(problem: _Problem, states: list[_State], target: float) -> str | None:
+    """Why a step that could not be solved failed, where the cause is the model's: a link in
+    contact at an interior point whose nearest point to the object jumps along the link towards
+    the step (the link rolls over a flat face narrower than itself, from one edge of the face to
+    the other). Between the two the link lies flat on the face, a line contact between two
+    points inside the link, which the sites (the link's two end caps and one interior point)
+    cannot carry, so no pose of the step is an equilibrium of the model. None otherwise."""
+    previous = states[-1]
+    if problem.obj is None:
+        return None
+    ev = problem.evaluate(_guess(problem, states, target))
+    for link in range(_LINK_COUNT):
+        i = 3 * link + 2
+        if i not in previous.sites or not ev.valid[i]:
+            continue
+        s_before, s_after = float(previous.ev.s[i]), float(ev.s[i])
+        if abs(s_after - s_before) > _JUMP and ev.g[i] < -_FEASIBILITY_MM:
+            name = CONTACT_LINKS[link].replace("_", " ")
+            return (
+                f"the {name}'s contact jumps along it from s = {s_before:.2f} to {s_after:.2f} "
+                "of its length: the link rolls over a flat face narrower than itself, and a line "
+                "contact between two points inside a link is not modelled"
+            )
+    return None
 
 
 def _final_at_stall(problem: _Problem, before: _State, after: _State) -> _State | None:
@@ -2277,6 +2395,7 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True,
     d_end = _closed_length(frame, start)
     stop = "stroke_end"
     final = None
+    failure = ""
     for step in range(1, steps + 1):
         hooks.tell(offset + step - 1)
         if d_end >= d_start:
@@ -2284,6 +2403,11 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True,
         target = d_start - step * (d_start - d_end) / steps
         state = _step(problem, states, target)
         if state is None:
+            jump = _contact_jump(problem, states, target)
+            if jump is not None:
+                failure = f"step {step} could not be solved: {jump}"
+                stop = "not_converged"
+                break
             stop = "joint_limit" if states[-1].limits else "blocked"
             break
         state = problem.settle(state, _DISPLACEMENT, target, _STEP_TOLERANCE)
@@ -2295,10 +2419,13 @@ def _run_closing(frame, obj, springs, f10, steps, start, alone: bool = True,
             break
         states.append(state)
     hooks.tell(offset + steps)
-    if stop != "stall":
+    if stop not in ("stall", "not_converged"):
         final = _final_at_end(problem, states[-1])
     status, reason = Status.OK, ""
-    if final is None:
+    if failure:
+        status = Status.NOT_CONVERGED
+        reason = f"finger {frame.finger + 1}: {failure}; the rows end at the last solved step"
+    elif final is None:
         status, stop = Status.NOT_CONVERGED, "not_converged"
         reason = (
             f"finger {frame.finger + 1}: the final force balance (F = {f10:g} N) could not be "
@@ -2333,19 +2460,18 @@ def _per_link(rows: list[_State]) -> dict:
     g = np.where(valid, np.array([st.ev.g for st in rows]).reshape(n, _LINK_COUNT, _SITES), np.inf)
     sp = np.array([st.ev.object_points for st in rows]).reshape(n, _LINK_COUNT, _SITES, 3)
     sn = np.array([st.ev.normals for st in rows]).reshape(n, _LINK_COUNT, _SITES, 3)
-    points = np.zeros((n, _LINK_COUNT, 3))
-    normals = np.zeros((n, _LINK_COUNT, 3))
-    for r, st in enumerate(rows):
-        for k in range(_LINK_COUNT):
-            if forces[r, k] > 0.0:
-                w = f_sites[r, k] / forces[r, k]
-                points[r, k] = w @ sp[r, k]
-                resultant = f_sites[r, k] @ sn[r, k]
-                normals[r, k] = resultant / np.linalg.norm(resultant)
-            else:
-                sites = [i % _SITES for i in st.sites if i // _SITES == k]
-                c = sites[0] if sites else int(np.argmin(g[r, k]))
-                points[r, k], normals[r, k] = sp[r, k, c], sn[r, k, c]
+    # a loaded link: the centre of pressure of its sites and the direction of their resultant;
+    # else its first active site, or (off contact) its nearest one
+    loaded = forces > 0.0
+    weights = f_sites / np.where(loaded, forces, 1.0)[:, :, None]
+    pressure = np.einsum("nks,nksd->nkd", weights, sp)
+    resultant = np.einsum("nks,nksd->nkd", f_sites, sn)
+    length = np.sqrt((resultant * resultant).sum(axis=2))
+    resultant = resultant / np.where(loaded, length, 1.0)[:, :, None]
+    pick = np.where(active.any(axis=2), np.argmax(active, axis=2), np.argmin(g, axis=2))
+    r_idx, k_idx = np.meshgrid(np.arange(n), np.arange(_LINK_COUNT), indexing="ij")
+    points = np.where(loaded[:, :, None], pressure, sp[r_idx, k_idx, pick])
+    normals = np.where(loaded[:, :, None], resultant, sn[r_idx, k_idx, pick])
     params = np.array([st.ev.s for st in rows]).reshape(n, _LINK_COUNT, _SITES)
     params[:, :, 2] = np.where(valid[:, :, 2], params[:, :, 2], np.nan)
     out.update(distances=g.min(axis=2), points=points, normals=normals, site_points=sp,
