@@ -27,7 +27,6 @@ pulled, :attr:`kinematics.grasp.Closing.ejections`, and it has not touched again
 from __future__ import annotations
 
 import hashlib
-import math
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -54,6 +53,7 @@ from kinematics.hand import GRASP_NAMES, HandParams, HandPose, grasp_configurati
 from kinematics.interference import InterferenceResult, pose_interference
 from kinematics.spherical_finger import LINK_NAMES
 
+from . import checks
 from .colours import ZERO_FORCE_FRACTION
 
 #: The objects a person can place, and their words in the panel.
@@ -88,23 +88,13 @@ SETTINGS_VERSION = 1
 
 
 def _floats(name: str, value: object, count: int) -> tuple[float, ...]:
-    try:
-        array = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {count} numbers; got {value!r}") from None
-    if array.shape != (count,) or not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be {count} finite numbers; got {value!r}")
-    return tuple(float(v) for v in array)
+    """``count`` finite numbers (TypeError for text or another type: :func:`app.checks.reals`)."""
+    return tuple(float(v) for v in checks.reals(name, value, (count,)))
 
 
 def _float(name: str, value: object) -> float:
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number; got {value!r}") from None
-    if not math.isfinite(number):
-        raise ValueError(f"{name} must be a finite number; got {value!r}")
-    return number
+    """A finite number (TypeError for text, a bool or another type: :func:`app.checks.real`)."""
+    return checks.real(name, value)
 
 
 @dataclass(frozen=True)
@@ -313,7 +303,7 @@ class GraspSettings:
         mu = _float("mu", self.mu)
         if mu < 0.0:
             raise ValueError(f"mu must be >= 0 (Coulomb friction); got {mu!r}")
-        if isinstance(self.steps, bool) or not float(self.steps).is_integer():
+        if not float(_float("steps", self.steps)).is_integer():
             raise ValueError(f"steps must be a whole number; got {self.steps!r}")
         steps = int(self.steps)
         low, high = STEPS_RANGE

@@ -36,9 +36,13 @@ from kinematics.spherical_finger import (
     home_configuration,
 )
 
+from . import checks
+
 JOINTS = ("theta1", "theta2", "theta6", "theta7")
 FINGER_CHOICES = ("all", "1", "2", "3")
 GRASP_CHOICES = tuple(hand_model.GRASP_PRESETS)
+#: What :attr:`HandInputs.preset` may be: a grasp preset, "custom" (a joint moved) or "home".
+PRESETS = ("custom", "home", *GRASP_CHOICES)
 #: Slider ends are kept this far (rad) inside an open assembly interval (the end is a change or
 #: dead point where the model is singular); used only where the hand gives no joint stop.
 RANGE_MARGIN = math.radians(0.5)
@@ -68,13 +72,17 @@ class HandInputs:
     preset: str = "neutral"
 
     def __post_init__(self) -> None:
-        q = np.asarray(self.q, dtype=float)
-        if q.shape != (3, 4) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q must be 3 x 4 finite angles (rad); got {self.q!r}")
-        if not (math.isfinite(self.f10) and self.f10 > 0.0):
-            raise ValueError(
-                f"f10 must be a finite force > 0 N (the actuator pulls); got {self.f10!r}"
-            )
+        """Checks every field (:mod:`app.checks`: TypeError for a wrong type, ValueError for a
+        value against its rule) and stores q as a tuple of Python floats, f10 as a float."""
+        if not isinstance(self.params, hand_model.HandParams):
+            raise TypeError(f"params must be a HandParams; got {type(self.params).__name__}")
+        q = checks.reals("q (3 x 4 angles, rad)", self.q, (3, 4))
+        f10 = checks.real("f10", self.f10)
+        if not f10 > 0.0:
+            raise ValueError(f"f10 must be a finite force > 0 N (the actuator pulls); got {f10!r}")
+        checks.choice("preset", self.preset, PRESETS)
+        object.__setattr__(self, "q", _pose_tuple(q))
+        object.__setattr__(self, "f10", f10)
 
     @property
     def design(self) -> SphericalFingerParams:
@@ -240,6 +248,7 @@ __all__ = [
     "FINGER_CHOICES",
     "GRASP_CHOICES",
     "JOINTS",
+    "PRESETS",
     "DesignData",
     "HandInputs",
     "HandView",

@@ -29,6 +29,7 @@ from kinematics.hand import HandParams, grasp_configuration
 from kinematics.hand_ik import FingertipIKResult, solve_fingertip_ik
 from kinematics.spherical_finger import SphericalFingerParams
 
+from . import checks
 from .grasp_state import GraspResult, GraspSettings, GraspView, case_settings, check_clear
 from .hand_state import (
     GRASP_CHOICES,
@@ -70,18 +71,17 @@ class CoupledFingerInputs:
     compare: bool = False  # show both solvers' poses (the other one as a ghost)
 
     def __post_init__(self) -> None:
-        if self.parameter_set not in COUPLED_PARAMETER_SETS:
-            raise ValueError(
-                f"parameter_set must be one of {sorted(COUPLED_PARAMETER_SETS)}; "
-                f"got {self.parameter_set!r}"
-            )
-        if self.solver not in SOLVERS:
-            raise ValueError(f"solver must be one of {SOLVERS}; got {self.solver!r}")
-        if not (np.isfinite(self.dphi) and 0.0 < self.dphi <= 0.5):
-            raise ValueError(f"dphi must lie in (0, 0.5] rad; got {self.dphi!r}")
-        target = np.asarray(self.target_mm, dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            raise ValueError(f"target_mm must be 3 finite numbers (mm); got {self.target_mm!r}")
+        """Checks every field (:mod:`app.checks`: TypeError for a wrong type, ValueError for a
+        value against its rule) and stores the numbers as Python floats, compare as a bool."""
+        checks.choice("parameter_set", self.parameter_set, tuple(COUPLED_PARAMETER_SETS))
+        checks.choice("solver", self.solver, SOLVERS)
+        dphi = checks.real("dphi", self.dphi)
+        if not 0.0 < dphi <= 0.5:
+            raise ValueError(f"dphi must lie in (0, 0.5] rad; got {dphi!r}")
+        target = checks.reals("target_mm (mm)", self.target_mm, (3,))
+        object.__setattr__(self, "dphi", dphi)
+        object.__setattr__(self, "target_mm", tuple(float(v) for v in target))
+        object.__setattr__(self, "compare", checks.flag("compare", self.compare))
 
     @property
     def params(self) -> CoupledFingerParams:
@@ -229,12 +229,11 @@ class ReviewState:
 
         Raises:
             ValueError: an invalid input (named in the message); the state is unchanged.
+            TypeError: an unknown field, or a value of the wrong type (e.g. text for a number).
         """
         with self._lock:
             current = self.coupled.inputs
-            if "target_mm" in changes:
-                changes["target_mm"] = tuple(float(v) for v in changes["target_mm"])  # type: ignore[union-attr]
-            inputs = replace(current, **changes)  # type: ignore[arg-type]
+            inputs = replace(current, **changes)  # type: ignore[arg-type]  # validates
             if inputs == current:
                 return self.coupled
             self.coupled = compute_coupled_view(inputs)
@@ -261,13 +260,17 @@ class ReviewState:
         Raises:
             InputRefused: an unknown joint, a non-finite value, or (one finger) a value outside
                 the joint's stops; the state is unchanged.
+            TypeError: a value that is not a number, fingers that are not whole numbers.
         """
-        if joint not in JOINTS:
+        if not isinstance(joint, str) or joint not in JOINTS:
             raise InputRefused(f"joint must be one of {JOINTS}; got {joint!r}")
-        value = float(value_rad)
-        if not math.isfinite(value):
-            raise InputRefused(f"{joint} must be a finite angle; got {value_rad!r}")
-        chosen = sorted({int(f) for f in fingers})
+        try:
+            value = checks.real(str(joint), value_rad)
+        except ValueError as error:
+            raise InputRefused(f"{joint} must be a finite angle; got {value_rad!r}") from error
+        if isinstance(fingers, (str, bytes)) or not isinstance(fingers, (tuple, list, range)):
+            raise TypeError(f"fingers must be a tuple of 0, 1, 2; got {fingers!r}")
+        chosen = sorted({checks.whole("finger", f) for f in fingers})
         if not chosen or any(f not in (0, 1, 2) for f in chosen):
             raise InputRefused(f"fingers must be some of 0, 1, 2; got {fingers!r}")
         with self._lock:
@@ -299,20 +302,22 @@ class ReviewState:
         is shown flagged (status ``outside_joint_limits``), not refused.
 
         Raises:
-            ValueError: not 3 x 4 finite angles.
+            ValueError: not 3 x 4 finite angles, or an unknown preset.
+            TypeError: entries that are not numbers, a preset that is not a string.
         """
         with self._lock:
             current = self.hand.inputs
-            inputs = replace(current, q=_pose_tuple(np.asarray(q, dtype=float)), preset=preset)
+            inputs = replace(current, q=q, preset=preset)  # validated by HandInputs
             if inputs == current:
                 return self.hand
             return self._set_hand_inputs(inputs)
 
     def set_f10(self, f10: float) -> HandView:
-        """The actuator force, N (finite, > 0; ValueError otherwise)."""
+        """The actuator force, N (finite, > 0; ValueError otherwise, TypeError if it is not a
+        number)."""
         with self._lock:
             current = self.hand.inputs
-            inputs = replace(current, f10=float(f10))
+            inputs = replace(current, f10=f10)  # validated by HandInputs
             if inputs == current:
                 return self.hand
             return self._set_hand_inputs(inputs)
@@ -435,10 +440,12 @@ class ReviewState:
 
         Raises:
             ValueError: a target that is not 3 finite numbers, or a finger not 0, 1, 2.
+            TypeError: a finger that is not a whole number, a target that is not numbers.
         """
+        finger = checks.whole("finger", finger)
         if finger not in (0, 1, 2):
             raise InputRefused(f"finger must be 0, 1 or 2; got {finger!r}")
-        target = np.asarray(target_mm, dtype=float).reshape(-1)
+        target = checks.reals("the fingertip target (mm)", target_mm, (3,))
         with self._lock:
             current = self.hand.inputs
             result = solve_fingertip_ik(
@@ -485,7 +492,13 @@ class ReviewState:
 
     def set_grasp_result(self, result: GraspResult) -> bool:
         """A finished closing enters the state, if it is a closing of the settings and the hand
-        in use (else it is stale and dropped: False)."""
+        in use (else it is stale and dropped: False).
+
+        Raises:
+            TypeError: not a :class:`app.grasp_state.GraspResult`.
+        """
+        if not isinstance(result, GraspResult):
+            raise TypeError(f"result must be a GraspResult; got {type(result).__name__}")
         with self._lock:
             if result.settings != self.grasp.settings or result.params != self.hand.inputs.params:
                 return False
