@@ -28,7 +28,7 @@ import logging
 import threading
 import time
 from dataclasses import replace
-from pathlib import PurePath
+from pathlib import PurePosixPath
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -56,6 +56,7 @@ from .grasp_state import (
 )
 from .inputs import BoxRange, InputRefused, parse_in_range
 from .units import fixed, mm_to_scene, scene_to_mm, signed
+from .uploads import UploadRefused, check_upload, limit_upload
 
 if TYPE_CHECKING:
     from .hand_panel import HandPanel
@@ -92,37 +93,23 @@ GRASP_NOTE = (
 )
 
 
-class UploadRefused(InputRefused):
-    """An uploaded file the app does not take (type, size, content)."""
-
-
 def parse_upload(name: str, content: bytes) -> MeshData:
-    """The mesh of an uploaded STL or OBJ file, parsed in memory.
+    """The mesh of an uploaded STL or OBJ file, parsed in memory (:mod:`app.uploads`: the name
+    is only shown; trimesh reads the bytes, never a path, so an OBJ's ``mtllib`` opens nothing).
 
     Raises:
-        UploadRefused: another file type, a file over :data:`MAX_UPLOAD_BYTES`, one that holds
-            no triangle mesh, more than :data:`MAX_MESH_FACES` triangles, or a mesh that is not
-            closed (the core's :class:`kinematics.grasp.MeshObject` says why).
+        UploadRefused: another file type, a file over :data:`MAX_UPLOAD_BYTES`, an empty one,
+            one that holds no triangle mesh, more than :data:`MAX_MESH_FACES` triangles, or a
+            mesh that is not closed (the core's :class:`kinematics.grasp.MeshObject` says why).
     """
     import trimesh
 
-    shown = PurePath(str(name)).name or "the file"
-    suffix = PurePath(shown).suffix.lower()
-    if suffix not in MESH_SUFFIXES:
-        raise UploadRefused(
-            f"{shown} refused: upload an STL or OBJ file (.stl, .obj); got "
-            f"{suffix or 'no extension'}"
-        )
-    size = len(content)
-    if size > MAX_UPLOAD_BYTES:
-        raise UploadRefused(
-            f"{shown} refused: {size / 2**20:.1f} MB is over the {MAX_UPLOAD_BYTES / 2**20:g} MB "
-            "limit of an upload"
-        )
-    if size == 0:
-        raise UploadRefused(f"{shown} refused: the file is empty")
+    shown = check_upload(name, content, suffixes=MESH_SUFFIXES, max_bytes=MAX_UPLOAD_BYTES,
+                         what="an STL or OBJ file")  # fmt: skip
+    suffix = PurePosixPath(shown).suffix.lower()
     try:
-        mesh = trimesh.load(io.BytesIO(content), file_type=suffix[1:], force="mesh", process=True)
+        mesh = trimesh.load(io.BytesIO(bytes(content)), file_type=suffix[1:], force="mesh",
+                            process=True, resolver=None)  # fmt: skip
     except Exception as error:  # trimesh raises many types for an unreadable file
         raise UploadRefused(
             f"{shown} refused: not a readable {suffix[1:].upper()} ({error})"
@@ -373,6 +360,8 @@ class GraspPanel:
         self.object_apply.on_click(lambda _e: on_object())
         on_upload = guard("the upload")(self._on_upload)
         self.upload.on_upload(lambda _e: on_upload())
+        refused = lambda _client, text: self.session.tell("Refused: the upload", text)  # noqa: E731
+        limit_upload(gui, self.upload, MAX_UPLOAD_BYTES, refused)
         on_unit = guard("the mesh unit")(self._on_unit)
         self.unit.on_update(lambda _e: on_unit())
         on_gizmo_box = guard("the gizmo", restore=False)(self._on_gizmo_box)

@@ -42,7 +42,6 @@ from .review import (
     ReviewDocument,
     ReviewFileError,
     apply_review,
-    display_name,
 )
 from .scene_export import (
     CameraPose,
@@ -54,6 +53,7 @@ from .scene_export import (
     scene_html,
     sweep_html,
 )
+from .uploads import check_upload, limit_upload
 
 if TYPE_CHECKING:
     from .session import Session
@@ -215,6 +215,7 @@ class ReviewPanel:
         self.save.on_click(lambda _e: on_save())
         on_load = guarded("Load review", tell, who=who)(self._on_upload)
         self.load.on_upload(lambda _e: on_load())
+        limit_upload(gui, self.load, MAX_BYTES, self._refused_on_the_wire)
         on_html = guarded("the HTML export", tell, who=who)(self._on_export_html)
         self.export_html.on_click(lambda _e: on_html())
         on_data = guarded("the data export", tell, who=who)(self._on_export_data)
@@ -285,17 +286,22 @@ class ReviewPanel:
         upload = self.load.value
         self.load_review_bytes(upload.name, upload.content)
 
+    def _refused_on_the_wire(self, _client: object, text: str) -> None:
+        """An upload over the limit, refused before it was received (:mod:`app.uploads`)."""
+        text = f"{text}. The review in use is kept."
+        self._say(self.file_message, text)
+        self.session.tell("Refused: Load review", text)
+
     def load_review_bytes(self, name: str, content: bytes) -> ReviewDocument | None:
         """An uploaded review file (parsed in memory; ``name`` only shown): applied if valid,
         refused with the reason otherwise (the review in use is kept)."""
-        shown = display_name(name)
-        if len(content) > MAX_BYTES:
-            text = (
-                f"{shown} refused: it is {len(content):,} bytes; a review file is at most "
-                f"{MAX_BYTES:,} bytes. The review in use is kept."
-            )
+        try:
+            shown = check_upload(name, content, suffixes=(".json",), max_bytes=MAX_BYTES,
+                                 what="a review file")  # fmt: skip
+        except InputRefused as error:
+            text = f"{error}. The review in use is kept."
             self._say(self.file_message, text)
-            raise InputRefused(text)
+            raise InputRefused(text) from None
         try:
             document = ReviewDocument.from_json(content)
             apply_review(self.session.app.state, document, who=self.session.who(),
