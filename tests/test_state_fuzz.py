@@ -367,9 +367,9 @@ class StateMachine(RuleBasedStateMachine):
         assert assert_scene_finite(self.app) == self.nodes  # a constant number of nodes
 
 
-#: 40 random programs of up to 15 steps each (about 600 setter calls with their invariants):
-#: about 30-50 s on this project's 2-core machine when nothing fails. Raise max_examples
-#: locally (HYPOTHESIS_PROFILE is not used) to search harder.
+#: 40 random programs of up to 15 steps each (up to 600 setter calls, each followed by the
+#: invariants): 27 s measured on this project's shared 2-core machine when nothing fails (a
+#: failure adds hypothesis's shrinking). Raise max_examples here to search harder locally.
 StateMachine.TestCase.settings = settings(
     max_examples=40,
     stateful_step_count=15,

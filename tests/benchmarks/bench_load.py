@@ -9,7 +9,9 @@ Run from the repository root::
 Load (default): the app runs in this process; the pages run in a child process
 (:mod:`tests.loadgen`, each a :class:`tests.wspage.WsPage` speaking viser's websocket protocol
 as a browser tab does). One page moves the θ2 slider (all three fingers selected, the page's
-default) ``--changes`` times, one change every ``--interval`` s; the others only receive. In one
+default) ``--changes`` times, one change every ``--interval`` s (0.5 s by default, so that each
+change is handled before the next arrives; with a shorter interval, a drag, the changes queue on
+the review state's lock and the figures include that wait); the others only receive. In one
 run, first with the driving page alone, then with ``--clients`` pages, it prints:
 
 * the server-side handling of one change (the review state's setter as the panel calls it:
@@ -111,7 +113,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clients", type=int, default=50)
     parser.add_argument("--changes", type=int, default=100)
-    parser.add_argument("--interval", type=float, default=0.15, help="s between changes")
+    interval_help = (
+        "s between changes (0.5: each change is handled before the next arrives; 0.15 or "
+        "less, a drag: changes queue on the state's lock)"
+    )
+    parser.add_argument("--interval", type=float, default=0.5, help=interval_help)
     parser.add_argument("--soak", type=float, default=0.0, help="soak for SECONDS instead")
     parser.add_argument("--soak-clients", type=int, default=5)
     parser.add_argument("--soak-interval", type=float, default=1.0)
