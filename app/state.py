@@ -7,6 +7,12 @@ shared scene and every person's panel). Listeners run under the state's lock, so
 sees the snapshots in order; slow work a listener starts (the stability map) runs on its own
 thread and never holds this lock. What each person only looks at (their finger, toggles, the
 map's force, a typed target) lives in their :class:`app.session.Session`.
+
+The contract of every setter (``tests/test_state_fuzz.py`` drives them all with random values):
+it either applies its change or raises ValueError (:class:`app.inputs.InputRefused` for what a
+person typed) or TypeError (a value of the wrong type: text, a bool or None for a number,
+:mod:`app.checks`), and then leaves the state exactly as it was (the same snapshots, no listener
+told, nothing recorded for Undo).
 """
 
 from __future__ import annotations
