@@ -154,10 +154,20 @@ def limit_upload(gui: object, button: object, max_bytes: int, refuse: Refuse) ->
                     return
             part(client_id, message)
 
-        interface.unregister_handler(_messages.FileTransferStartUpload, start)
-        interface.register_handler(_messages.FileTransferStartUpload, on_start)
-        interface.unregister_handler(_messages.FileTransferPart, part)
-        interface.register_handler(_messages.FileTransferPart, on_part)
+        replaced = []
+        try:
+            for cls, original, ours in ((_messages.FileTransferStartUpload, start, on_start),
+                                        (_messages.FileTransferPart, part, on_part)):  # fmt: skip
+                interface.unregister_handler(cls, original)  # raises if viser registered none
+                replaced.append((cls, original))
+                interface.register_handler(cls, ours)
+        except (AssertionError, ValueError, KeyError):  # another viser: leave it as it was
+            for cls, original in replaced:
+                interface.unregister_handler(cls, on_start if original is start else on_part)
+                interface.register_handler(cls, original)
+            del gui._fingerviz_upload_limits  # type: ignore[attr-defined]
+            LOG.warning("this viser has no upload hook: upload sizes are checked once received")
+            return False
     limits[uuid] = (int(max_bytes), refuse)
     return True
 

@@ -237,3 +237,47 @@ def test_an_oversize_upload_is_refused_before_it_is_received(running_app, panel,
         assert "more than the 10 bytes it announced" in session.messages[-1][1]
         assert "liar" not in gui._current_file_upload_states
         assert (app.state.grasp, app.state.inputs()) == before
+
+
+def test_limit_upload_leaves_a_viser_without_the_hook_alone() -> None:
+    from app.uploads import limit_upload
+
+    class Button:
+        class _impl:
+            uuid = "u"
+
+    assert limit_upload(object(), Button(), 10, lambda *_: None) is False
+
+    class Interface:
+        def __init__(self) -> None:
+            self.handlers = {}
+
+        def register_handler(self, cls, callback) -> None:
+            self.handlers.setdefault(cls, []).append(callback)
+
+        def unregister_handler(self, cls, callback) -> None:
+            assert cls in self.handlers
+            self.handlers[cls].remove(callback)
+
+        def queue_message(self, message) -> None:
+            pass
+
+    class Gui:  # viser's names, but only the start handler registered
+        def __init__(self) -> None:
+            self._websock_interface = Interface()
+            self._current_file_upload_states = {}
+            self._websock_interface.register_handler(
+                _messages.FileTransferStartUpload, self._handle_file_transfer_start
+            )
+
+        def _handle_file_transfer_start(self, client_id, message) -> None:
+            pass
+
+        def _handle_file_transfer_part(self, client_id, message) -> None:
+            pass
+
+    gui = Gui()
+    before = {k: list(v) for k, v in gui._websock_interface.handlers.items()}
+    assert limit_upload(gui, Button(), 10, lambda *_: None) is False
+    assert gui._websock_interface.handlers == before  # put back as it was
+    assert not hasattr(gui, "_fingerviz_upload_limits")
