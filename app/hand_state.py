@@ -13,18 +13,21 @@ cannot be assembled; a joint past its stop (``outside_joint_limits``, from
 the contact forces (ok, singular, near singular).
 
 Everything is computed in the palm frame H (:func:`kinematics.hand.hand_pose`: one evaluation of
-the three fingers), which the interference check reuses.
+the three fingers), which the interference check reuses. A change of some fingers' joints (a
+slider) recomputes only those fingers' poses and forces, and only the interference pairs that
+involve them (:func:`compute_hand_view` given the previous view): the result is the same.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from kinematics import hand as hand_model
-from kinematics.hand import HandPose, hand_pose
+from kinematics.hand import HandPose, hand_pose, hand_pose_update
 from kinematics.interference import InterferenceResult, pose_interference
 from kinematics.spherical_finger import (
     LINK_NAMES,
@@ -194,14 +197,69 @@ def _interference(result: InterferenceResult) -> list[tuple[str, str, tuple[str,
     return out
 
 
-def compute_hand_view(inputs: HandInputs, design_data: DesignData | None = None) -> HandView:
-    """Run the core on ``inputs`` (never raises for a pose that cannot be assembled)."""
+def _merge_rows(previous, new, rows: list[int]):
+    """A copy of the batched result ``previous`` (a frozen dataclass of arrays with the finger
+    axis first, e.g. :class:`ContactForces` of batch (3,)) whose rows ``rows`` are ``new``'s
+    (the same type, batch (len(rows),)); scalars and the rest are ``previous``'."""
+    changes = {}
+    for item in dataclasses.fields(previous):
+        old, fresh = getattr(previous, item.name), getattr(new, item.name)
+        if dataclasses.is_dataclass(old):
+            changes[item.name] = _merge_rows(old, fresh, rows)
+        elif isinstance(old, np.ndarray) and old.ndim >= 1:
+            if old.dtype.kind in "US":  # text: rebuilt (a fixed-width copy would cut it)
+                text = [str(v) for v in old]
+                for row, finger in enumerate(rows):
+                    text[finger] = str(fresh[row])
+                value = np.array(text)
+            else:
+                value = np.array(old)
+                value[rows] = fresh
+            value.setflags(write=False)
+            changes[item.name] = value
+    return dataclasses.replace(previous, **changes)
+
+
+def _moved_fingers(inputs: HandInputs, previous: HandView | None) -> list[int] | None:
+    """The fingers whose joints differ from ``previous``' when nothing else differs (same
+    hand, f10), else None (everything is computed again)."""
+    if previous is None:
+        return None
+    before = previous.inputs
+    if before.params is not inputs.params and before.params != inputs.params:
+        return None
+    if before.f10 != inputs.f10:
+        return None
+    return [i for i in range(3) if inputs.q[i] != before.q[i]]
+
+
+def compute_hand_view(
+    inputs: HandInputs,
+    design_data: DesignData | None = None,
+    previous: HandView | None = None,
+) -> HandView:
+    """Run the core on ``inputs`` (never raises for a pose that cannot be assembled).
+
+    ``previous``: a view this one may start from: where only some fingers' joints differ
+    from its inputs (same hand and f10), only those fingers are evaluated (pose, forces) and
+    only the interference pairs that involve them; the view is the same as without it."""
     if design_data is None or design_data.params != inputs.params:
         design_data = compute_design_data(inputs.params)
     q = inputs.q_array
-    pose = hand_pose(q, inputs.params)
-    forces = contact_forces(q, inputs.design, f10=inputs.f10)
-    result = pose_interference(pose, inputs.params)
+    moved = _moved_fingers(inputs, previous)
+    if moved is None or previous is None:
+        pose = hand_pose(q, inputs.params)
+        forces = contact_forces(q, inputs.design, f10=inputs.f10)
+        result = pose_interference(pose, inputs.params)
+    else:
+        pose = hand_pose_update(previous.pose, q, inputs.params, moved)
+        forces = previous.forces
+        if moved:
+            fresh = contact_forces(q[moved], inputs.design, f10=inputs.f10)
+            forces = _merge_rows(previous.forces, fresh, moved)
+        result = pose_interference(
+            pose, inputs.params, previous=previous.interference, changed=tuple(moved)
+        )
     interference = _interference(result)
     limits = limit_violations(q, design_data)
     statuses, reasons, colliding = [], [], []

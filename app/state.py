@@ -243,7 +243,8 @@ class ReviewState:
 
     # -- the hand ------------------------------------------------------------------------
     def _set_hand_inputs(self, inputs: HandInputs) -> HandView:
-        self.hand = compute_hand_view(inputs, self.hand.design_data)
+        # from the current view: only the fingers that moved are evaluated again
+        self.hand = compute_hand_view(inputs, self.hand.design_data, previous=self.hand)
         self._notify("hand")
         return self.hand
 

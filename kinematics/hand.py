@@ -87,6 +87,7 @@ __all__ = [
     "finger_centres",
     "grasp_configuration",
     "hand_pose",
+    "hand_pose_update",
 ]
 
 _DEG = math.pi / 180.0
@@ -678,6 +679,28 @@ class HandPose:
         return self.status == Status.OK.value
 
 
+def _finger_arrays(q: np.ndarray, params: HandParams, fingers: list[int]) -> dict:
+    """The :class:`HandPose` arrays of the fingers ``fingers`` (their rows of ``q``, shape
+    ``(..., len(fingers), 4)``), each finger in its own base frame's place."""
+    consts = _constants(params)
+    geometry = finger_geometry(q, params.finger)
+    base, rot, origin = (consts.base_frames[fingers], consts.rotations[fingers],
+                         consts.origins[fingers])  # fmt: skip
+    coupler = geometry.link_frames[..., LINK_NAMES.index("coupler"), :3, 1]  # y_c in B
+    return {
+        "link_frames": np.einsum("fij,...fljk->...flik", base, geometry.link_frames),
+        "points": np.einsum("fij,...fpj->...fpi", rot, geometry.points) + origin[:, None, :],
+        "contact_points": np.einsum("fij,...fpj->...fpi", rot, geometry.contact_points)
+        + origin[:, None, :],
+        "contact_directions": np.einsum("fij,...fpj->...fpi", rot, geometry.contact_directions),
+        "fingertips": np.einsum("fij,...fj->...fi", rot, geometry.fingertip) + origin,
+        "plane_normals": np.einsum("fij,...fj->...fi", rot, coupler),
+        "plane_turns": np.arctan2(-coupler[..., 0], coupler[..., 1]),
+        "status": geometry.status,
+        "reason": geometry.reason,
+    }
+
+
 def hand_pose(q: object, params: HandParams | None = None) -> HandPose:
     """Every finger's link frames, points and contacts in the palm frame, vectorised.
 
@@ -695,21 +718,55 @@ def hand_pose(q: object, params: HandParams | None = None) -> HandPose:
     """
     params = HandParams() if params is None else _check_params(params)
     q = as_float_array("q", q, (FINGER_COUNT, 4))
-    consts = _constants(params)
-    geometry = finger_geometry(q, params.finger)
-    rot, origin = consts.rotations, consts.origins
-    frames = np.einsum("fij,...fljk->...flik", consts.base_frames, geometry.link_frames)
-    points = np.einsum("fij,...fpj->...fpi", rot, geometry.points) + origin[:, None, :]
-    contacts = np.einsum("fij,...fpj->...fpi", rot, geometry.contact_points) + origin[:, None, :]
-    directions = np.einsum("fij,...fpj->...fpi", rot, geometry.contact_directions)
-    coupler = geometry.link_frames[..., LINK_NAMES.index("coupler"), :3, 1]  # y_c in B
-    turns = np.arctan2(-coupler[..., 0], coupler[..., 1])
-    normals = np.einsum("fij,...fj->...fi", rot, coupler)
-    tips = np.einsum("fij,...fj->...fi", rot, geometry.fingertip) + origin
+    arrays = _finger_arrays(q, params, list(range(FINGER_COUNT)))
     return HandPose(
-        q=_read_only(q), base_frames=consts.base_frames.copy(), link_frames=_read_only(frames),
-        points=_read_only(points), contact_points=_read_only(contacts),
-        contact_directions=_read_only(directions), fingertips=_read_only(tips),
-        plane_normals=_read_only(normals), plane_turns=_read_only(turns),
-        status=_read_only(geometry.status), reason=_read_only(geometry.reason),
-    )  # fmt: skip
+        q=_read_only(q),
+        base_frames=_constants(params).base_frames.copy(),
+        **{name: _read_only(value) for name, value in arrays.items()},
+    )
+
+
+def hand_pose_update(
+    previous: HandPose, q: object, params: HandParams | None, fingers: object
+) -> HandPose:
+    """:func:`hand_pose` of one posture ``q`` that differs from ``previous``' only in the
+    fingers ``fingers`` (a slider moves one): only those are evaluated, the others' arrays are
+    ``previous``'. The result equals ``hand_pose(q, params)``.
+
+    Args:
+        previous: :func:`hand_pose` of one posture (batch shape ()) of the same hand.
+        q: ``(3, 4)`` float, rad: the new posture.
+        params: the hand ``previous`` was computed with.
+        fingers: the indices (0, 1, 2) of the fingers whose rows of ``q`` differ.
+
+    Raises:
+        TypeError: ``previous`` is not a :class:`HandPose`, ``params`` not a
+            :class:`HandParams`.
+        ValueError: ``q`` not (3, 4) finite, ``previous`` a batch, or ``fingers`` not among
+            0, 1, 2.
+    """
+    params = HandParams() if params is None else _check_params(params)
+    if not isinstance(previous, HandPose):
+        raise TypeError(f"previous must be a HandPose; got {type(previous).__name__}")
+    q = as_float_array("q", q, (FINGER_COUNT, 4))
+    if q.shape != (FINGER_COUNT, 4) or np.shape(previous.q) != (FINGER_COUNT, 4):
+        raise ValueError(
+            f"hand_pose_update takes one posture; got q {q.shape}, previous {np.shape(previous.q)}"
+        )
+    chosen = sorted({_check_finger(f) for f in fingers})  # type: ignore[union-attr]
+    arrays = _finger_arrays(q[chosen], params, chosen) if chosen else {}
+    fields = {}
+    for name in ("link_frames", "points", "contact_points", "contact_directions", "fingertips",
+                 "plane_normals", "plane_turns", "status", "reason"):  # fmt: skip
+        if name in ("status", "reason"):  # text: rebuilt (a fixed-width copy would cut it)
+            text = [str(v) for v in np.asarray(getattr(previous, name))]
+            for row, finger in enumerate(chosen):
+                text[finger] = str(arrays[name][row])
+            value = np.array(text)
+        else:
+            value = np.array(getattr(previous, name))
+            if chosen:
+                value[chosen] = arrays[name]
+        value.setflags(write=False)
+        fields[name] = value
+    return HandPose(q=_read_only(q), base_frames=_constants(params).base_frames.copy(), **fields)

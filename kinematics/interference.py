@@ -313,6 +313,63 @@ def _plan(fingers: tuple[int, ...], with_palm: bool) -> _Plan:
     )
 
 
+@dataclass(frozen=True)
+class _SubPlan:
+    """The checked pairs of a :class:`_Plan` that involve some of its fingers: the same
+    capsule index arrays, restricted, and where those pairs stand in the plan (``index``)."""
+
+    index: np.ndarray  # (P_sub,) positions in the plan's pairs (link pairs first, then palm)
+    cap_a: np.ndarray
+    cap_b: np.ndarray
+    link_starts: np.ndarray
+    palm_caps: np.ndarray
+    palm_starts: np.ndarray
+    palm_pivot: np.ndarray
+
+
+@lru_cache(maxsize=16)
+def _sub_plan(fingers: tuple[int, ...], with_palm: bool, involved: frozenset[int]) -> _SubPlan:
+    """The pairs of ``_plan(fingers, with_palm)`` with a finger in ``involved``."""
+    plan = _plan(fingers, with_palm)
+    link_count = plan.link_starts.size
+    link_ends = np.append(plan.link_starts[1:], plan.cap_a.size)
+    palm_ends = np.append(plan.palm_starts[1:], plan.palm_caps.size)
+    index, cap_a, cap_b, starts = [], [], [], []
+    palm_index, palm_caps, palm_starts, palm_pivot = [], [], [], []
+    for p, pair in enumerate(plan.pairs):
+        if pair.finger_a not in involved and pair.finger_b not in involved:
+            continue
+        if p < link_count:
+            index.append(p)
+            starts.append(len(cap_a))
+            cap_a += plan.cap_a[plan.link_starts[p] : link_ends[p]].tolist()
+            cap_b += plan.cap_b[plan.link_starts[p] : link_ends[p]].tolist()
+        else:
+            k = p - link_count
+            palm_index.append(p)
+            palm_starts.append(len(palm_caps))
+            palm_caps += plan.palm_caps[plan.palm_starts[k] : palm_ends[k]].tolist()
+            palm_pivot += plan.palm_pivot[plan.palm_starts[k] : palm_ends[k]].tolist()
+    return _SubPlan(
+        index=np.array(index + palm_index, dtype=int),
+        cap_a=np.array(cap_a, dtype=int),
+        cap_b=np.array(cap_b, dtype=int),
+        link_starts=np.array(starts, dtype=int),
+        palm_caps=np.array(palm_caps, dtype=int),
+        palm_starts=np.array(palm_starts, dtype=int),
+        palm_pivot=np.array(palm_pivot, dtype=bool),
+    )
+
+
+@lru_cache(maxsize=8)
+def _incidence_matrix(fingers: tuple[int, ...], with_palm: bool) -> np.ndarray:
+    """``(P, F L)`` float: the plan's incidence of pairs on links, as a matrix."""
+    plan = _plan(fingers, with_palm)
+    matrix = plan.incidence.reshape(len(plan.pairs), -1).astype(float)
+    matrix.setflags(write=False)
+    return matrix
+
+
 def _palm_signed_distance(p: np.ndarray, radius: float, thickness: float) -> np.ndarray:
     """Signed distance (mm) of points ``(..., 3)`` (palm frame) to the palm disc, < 0 inside."""
     dr = np.hypot(p[..., 0], p[..., 1]) - radius
@@ -436,7 +493,7 @@ def _pair_distance(start: np.ndarray, end: np.ndarray, i: np.ndarray, j: np.ndar
 
 
 def _pair_clearances(
-    start: np.ndarray, end: np.ndarray, radius: np.ndarray, plan: _Plan, palm
+    start: np.ndarray, end: np.ndarray, radius: np.ndarray, plan: _Plan | _SubPlan, palm
 ) -> np.ndarray:
     """``(N, P)`` clearance of every checked pair (mm), from capsules ``(N, n, 3)``."""
     out = []
@@ -456,6 +513,8 @@ def _pair_clearances(
             a = np.where(pivot[:, None], a + trim * (b - a), a)
         gap = _segment_palm_distance(a, b, *palm) - np.where(pivot, 0.0, radius[k])
         out.append(np.minimum.reduceat(gap, plan.palm_starts, axis=-1))
+    if not out:
+        return np.empty((start.shape[0], 0))
     return np.concatenate(out, axis=-1)
 
 
@@ -551,18 +610,22 @@ def _evaluate(
     finger_reason: np.ndarray,
     fingers: tuple[int, ...],
     palm: tuple[float, float] | None,
+    pair: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Everything of :class:`InterferenceResult` for capsules ``(N, n, 3)`` in the palm frame.
 
     ``finger_status`` / ``finger_reason``: ``(N, F)`` the engine's status of each finger.
+    ``pair``: ``(N, P)`` the clearance of every checked pair, if already known (then the
+    capsules are not used).
     """
     plan = _plan(fingers, palm is not None)
-    n = start.shape[0]
+    n = finger_status.shape[0]
     count = len(plan.pairs)
-    pair = np.empty((n, count))
-    for lo in range(0, n, _CHUNK):
-        hi = min(lo + _CHUNK, n)
-        pair[lo:hi] = _pair_clearances(start[lo:hi], end[lo:hi], radius, plan, palm)
+    if pair is None:
+        pair = np.empty((n, count))
+        for lo in range(0, n, _CHUNK):
+            hi = min(lo + _CHUNK, n)
+            pair[lo:hi] = _pair_clearances(start[lo:hi], end[lo:hi], radius, plan, palm)
     assembled = np.isin(finger_status, _EVALUABLE)  # (N, F)
     if np.all(assembled):
         valid = None
@@ -580,8 +643,10 @@ def _evaluate(
     if valid is not None:
         clearance = np.where(np.any(valid, axis=-1), clearance, np.nan)
     f_count, l_count = plan.incidence.shape[1:]
-    incidence = plan.incidence.reshape(count, -1)
-    colliding = (hit.astype(float) @ incidence.astype(float)) > 0.0
+    if np.any(hit):
+        colliding = (hit.astype(float) @ _incidence_matrix(fingers, palm is not None)) > 0.0
+    else:  # the usual case: no pair interferes (no product of the (P, F L) incidence needed)
+        colliding = np.zeros((n, f_count * l_count), dtype=bool)
     padded = np.concatenate([masked, np.full((n, 1), np.inf)], axis=-1)
     link_clear = np.min(padded[:, plan.link_rows], axis=-1).reshape(n, f_count, l_count)
     link_clear = np.where(assembled[:, :, None], link_clear, np.nan)
@@ -649,12 +714,33 @@ def _check_hand(hand: object) -> HandParams:
     return hand
 
 
-def pose_interference(pose: HandPose, hand: HandParams | None = None) -> InterferenceResult:
+def pose_interference(
+    pose: HandPose,
+    hand: HandParams | None = None,
+    *,
+    previous: InterferenceResult | None = None,
+    changed: tuple[int, ...] | None = None,
+) -> InterferenceResult:
     """:func:`hand_interference` of an already computed :func:`kinematics.hand.hand_pose`.
 
     Args:
         pose: the hand at postures of batch shape ``(...)`` (computed with ``hand``).
         hand: the hand (its palm); ``HandParams()`` by default.
+        previous: optional, for one posture (batch shape ()): this function's result for the
+            same hand at a posture that differs from ``pose`` only in the fingers ``changed``.
+            A pair's clearance depends only on the two bodies' places, so the pairs of the
+            fingers that did not move (within each, between them, with the palm) keep
+            ``previous``' clearances and only those involving a finger of ``changed`` are
+            computed (a slider moves one finger: about half the pairs). The result is the
+            same as without ``previous``.
+        changed: the fingers (0, 1, 2) whose posture differs from ``previous``' (required
+            with ``previous``).
+
+    Raises:
+        TypeError: ``pose`` is not a :class:`HandPose`, ``previous`` not an
+            :class:`InterferenceResult`.
+        ValueError: ``previous`` given for a batch of postures, without ``changed``, of
+            another shape, or ``changed`` not among 0, 1, 2.
     """
     hand = _check_hand(hand)
     if not isinstance(pose, HandPose):
@@ -664,13 +750,47 @@ def pose_interference(pose: HandPose, hand: HandParams | None = None) -> Interfe
     flat = points.reshape(-1, FINGER_COUNT, len(POINT_NAMES), 3)
     start, end, radius = _capsule_arrays(flat)
     fingers = tuple(range(FINGER_COUNT))
+    palm = (hand.palm_radius, hand.palm_thickness)
+    pair = None
+    if previous is not None:
+        pair = _pair_update(previous, changed, batch, fingers, start, end, radius, palm)
+    elif changed is not None:
+        raise ValueError("changed is given only with previous (the result it differs from)")
     values = _evaluate(
         start, end, radius,
         np.asarray(pose.status).reshape(-1, FINGER_COUNT),
         np.asarray(pose.reason).reshape(-1, FINGER_COUNT),
-        fingers, (hand.palm_radius, hand.palm_thickness),
+        fingers, palm, pair,
     )  # fmt: skip
     return _finish(values, batch, fingers, squeeze=False)
+
+
+def _pair_update(previous, changed, batch, fingers, start, end, radius, palm) -> np.ndarray:
+    """``(1, P)``: ``previous``' pair clearances, those of pairs with a ``changed`` finger
+    computed again from the capsules (:func:`pose_interference`)."""
+    if not isinstance(previous, InterferenceResult):
+        raise TypeError(f"previous must be an InterferenceResult; got {type(previous).__name__}")
+    plan = _plan(fingers, True)
+    if (
+        batch != ()
+        or previous.fingers != fingers
+        or previous.pair_clearance.shape != (len(plan.pairs),)
+    ):
+        raise ValueError(
+            "previous must be the result of one posture of the three fingers, and the pose "
+            f"one posture; got a pose of batch shape {batch} and previous of pair clearances "
+            f"{previous.pair_clearance.shape}"
+        )
+    if changed is None:
+        raise ValueError("changed (the fingers that moved since previous) is required")
+    moved = frozenset(int(f) for f in changed)
+    if not moved <= set(fingers):
+        raise ValueError(f"changed must be some of {fingers}; got {changed!r}")
+    pair = np.array(previous.pair_clearance, dtype=float).reshape(1, -1)
+    if moved:
+        sub = _sub_plan(fingers, True, moved)
+        pair[:, sub.index] = _pair_clearances(start, end, radius, sub, palm)
+    return pair
 
 
 def _capsule_arrays(points: np.ndarray):
