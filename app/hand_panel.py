@@ -26,6 +26,7 @@ import viser
 
 from kinematics.hand import GRASP_PRESETS
 
+from .coalesce import LatestWins
 from .colours import LEGEND_HTML, css, sign_word, status_words
 from .design_explorer import DesignExplorer
 from .design_panel import DesignPanel
@@ -315,12 +316,16 @@ class HandPanel:
 
         on_finger = guard("the finger choice")(self._on_finger)
         self.finger.on_update(lambda _e: on_finger())
+        # A drag sends many updates: each slider applies the newest value only (app.coalesce);
+        # the writes of show() (this thread, syncing) are not changes and are skipped first.
         for joint, slider in self.sliders.items():
-            handler = guard(f"the {joint} slider")(self._joint_handler(joint, slider))
-            slider.on_update(lambda _e, handler=handler: handler())
+            handler = LatestWins(guard(f"the {joint} slider")(self._joint_handler(joint, slider)))
+            slider.on_update(lambda _e, handler=handler: None if self._syncing else handler())
         for joint, slider in self.pick.items():
-            handler = guard(f"the map's {joint} slider")(self._joint_handler(joint, slider))
-            slider.on_update(lambda _e, handler=handler: handler())
+            handler = LatestWins(
+                guard(f"the map's {joint} slider")(self._joint_handler(joint, slider))
+            )
+            slider.on_update(lambda _e, handler=handler: None if self._syncing else handler())
         on_f10 = guard("f10")(self._on_f10)
         self.f10_form.on_submit(lambda _e: on_f10())
         self.f10_apply.on_click(lambda _e: on_f10())

@@ -8,6 +8,7 @@ GUI and scene (their finger choice, toggles, map, typed inputs, messages and cam
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -181,13 +182,25 @@ class FingervizApp(GraspListener):
         """The one function that pushes the state to the scene and every person's page."""
         if part in ("grasp", "hand"):  # a closing of other settings or another hand is stale
             self.grasps.cancel_unless(state.grasp.settings, state.hand.inputs.params)
-        with self.server.atomic():
-            if part == "coupled":
-                self.coupled_scene.show(state.coupled)
-            elif part == "grasp":
-                self.grasp_scene.show(state.grasp.settings.object)
-            else:
-                self.hand_scene.show(state.hand)
+        with self.batch():
+            self._push_parts(state, part)
+
+    def batch(self) -> contextlib.ExitStack:
+        """One change's messages leave together: the shared scene's and every page's (one
+        window per connection, sent when the block ends)."""
+        stack = contextlib.ExitStack()
+        stack.enter_context(self.server.atomic())
+        for session in self.session_list():
+            stack.enter_context(session.client.atomic())
+        return stack
+
+    def _push_parts(self, state: ReviewState, part: str) -> None:
+        if part == "coupled":
+            self.coupled_scene.show(state.coupled)
+        elif part == "grasp":
+            self.grasp_scene.show(state.grasp.settings.object)
+        else:
+            self.hand_scene.show(state.hand)
         for session in self.session_list():
             try:
                 if part == "coupled":
