@@ -30,9 +30,17 @@ TRANSMISSION_LINKS: tuple[str, ...] = _TRANSMISSION_LINKS
 #: Radius of the contact patch drawn at each S_i (mm; a marker, not a body).
 PATCH_RADIUS_MM = 4.2
 
+#: Tessellation of the drawn shapes. A software-rendered browser (no GPU) spends much of each
+#: frame on the hand's triangles: capsules of 8 segments round and icospheres of one subdivision
+#: (80 faces) keep the three fingers near 14,000 triangles (about 36,000 at 12 segments and two
+#: subdivisions) and look the same at the sizes drawn (a few mm) with smooth shading. What is
+#: drawn is still the core's surface model (the interference check uses the exact capsules).
+CAPSULE_SEGMENTS = 8
+SPHERE_SUBDIVISIONS = 1
+
 
 def segment_capsule(
-    start: np.ndarray, end: np.ndarray, radius: float, count: int = 12
+    start: np.ndarray, end: np.ndarray, radius: float, count: int = CAPSULE_SEGMENTS
 ) -> trimesh.Trimesh | None:
     """A capsule (mm) from ``start`` to ``end`` ((3,) mm each); None for a degenerate segment.
 
@@ -51,7 +59,7 @@ def segment_capsule(
 
 
 def _sphere(centre: np.ndarray, radius: float) -> trimesh.Trimesh:
-    sphere = trimesh.creation.icosphere(subdivisions=2, radius=radius)
+    sphere = trimesh.creation.icosphere(subdivisions=SPHERE_SUBDIVISIONS, radius=radius)
     sphere.apply_translation(centre)
     return sphere
 
@@ -128,7 +136,7 @@ SPHERICAL_AXES: dict[str, tuple[str, ...]] = {"proximal": ("O2", "O5"), "coupler
 
 
 def great_circle_arc(centre: np.ndarray, start: np.ndarray, end: np.ndarray,
-                     samples: int = 24) -> np.ndarray:  # fmt: skip
+                     samples: int = 16) -> np.ndarray:  # fmt: skip
     """``(samples + 1, 3)`` points of the arc about ``centre`` from ``start`` to ``end`` (the
     shorter way, on the sphere through ``start``; mm)."""
     u = np.asarray(start, dtype=float) - centre
@@ -143,7 +151,7 @@ def great_circle_arc(centre: np.ndarray, start: np.ndarray, end: np.ndarray,
     return centre + np.cos(t) * u + np.sin(t) * w
 
 
-def tube_mesh(path: np.ndarray, radius: float, sides: int = 10,
+def tube_mesh(path: np.ndarray, radius: float, sides: int = 8,
               capped: bool = True) -> trimesh.Trimesh:  # fmt: skip
     """A tube of ``radius`` (mm) along the polyline ``path`` ((n, 3), n >= 2), with round
     ends (spheres) when ``capped``."""
@@ -210,7 +218,7 @@ def spherical_axis_meshes(home: FingerGeometry) -> dict[str, trimesh.Trimesh]:
             direction = local[joint] - centre
             start = centre - AXIS_BEHIND * direction
             end = centre + AXIS_EXTENT * direction
-            parts.append(segment_capsule(start, end, AXIS_RADIUS_MM, count=8))
+            parts.append(segment_capsule(start, end, AXIS_RADIUS_MM, count=6))
         if link == "proximal":
             parts.append(_sphere(centre, C_MARKER_RADIUS_MM))
         meshes[link] = trimesh.util.concatenate([p for p in parts if p is not None])
