@@ -28,6 +28,15 @@ from .units import mm_to_scene, scene_to_mm
 
 __all__ = ["CoupledFingerScene", "mm_to_scene", "scene_to_mm"]
 
+#: Where the coupled finger's base stands in the scene (m): beside the palm, on the side of the
+#: camera that frames the hand on load, outside its view. What is outside a view is not drawn
+#: (nor are its shaders compiled, which takes seconds in a software renderer) until someone
+#: looks there ("Coupled" frames it); at (0, +0.24, 0) it stood behind the control panel.
+COUPLED_BASE: tuple[float, float, float] = (0.0, -0.24, 0.0)
+#: The centre of the ground grid (m), between the hand and the coupled finger, just below
+#: the palm.
+GRID_CENTRE: tuple[float, float, float] = (0.0, -0.1, -0.0201)
+
 COLOUR_REACHED = (40, 170, 80)
 COLOUR_NOT_REACHED = (235, 120, 20)
 COLOUR_MISS_LINE = (235, 120, 20)

@@ -42,7 +42,7 @@ import viser
 from .closing_frames import ClosingFrames
 from .closing_scene import ClosingNodes, frame_view, show_closing_frame
 from .colours import force_ramp
-from .coupled_scene import CoupledFingerScene
+from .coupled_scene import COUPLED_BASE, GRID_CENTRE, CoupledFingerScene
 from .hand_panel import verdict
 from .hand_scene import HandScene
 from .hand_state import JOINTS, HandView, _pose_tuple, compute_hand_view
@@ -95,7 +95,7 @@ def studio() -> Iterator[viser.ViserServer]:
         server.scene.add_light_hemisphere("/lights/sky", intensity=1.0)
         server.scene.add_grid(
             "/grid", width=0.6, height=0.6, cell_size=0.01, section_size=0.05, plane="xy",
-            position=(0.0, 0.1, -0.0201),
+            position=GRID_CENTRE,
         )  # fmt: skip
         yield server
     finally:
@@ -180,7 +180,7 @@ def scene_html(
     toggles: dict[str, bool],
     camera: CameraPose | None = None,
     *,
-    coupled_base: tuple[float, float, float] = (0.0, 0.24, 0.0),
+    coupled_base: tuple[float, float, float] = COUPLED_BASE,
 ) -> str:
     """The scene as it stands (the hand at its pose, coloured by the stability test), still."""
     with studio() as server:
@@ -221,7 +221,7 @@ def sweep_html(
     """``joint`` of ``fingers`` swept over its stops, out and back, as a played animation."""
     poses = sweep_poses(view, fingers, joint, frames)
     with studio() as server:
-        hand = _build(server, view, None, toggles, camera, (0.0, 0.24, 0.0))
+        hand = _build(server, view, None, toggles, camera, COUPLED_BASE)
         serializer = server.get_scene_serializer()
         for t, q in enumerate(poses):
             if cancelled is not None and cancelled():
@@ -255,7 +255,7 @@ def closing_html(
     start = frame_view(view, frames.postures[0])
     with studio() as server:
         hand = _build(server, start, None, dict(toggles, show_arrows=False), camera,
-                      (0.0, 0.24, 0.0))  # fmt: skip
+                      COUPLED_BASE)  # fmt: skip
         nodes = ClosingNodes(server.scene, "/closing", frames)
         serializer = server.get_scene_serializer()
         for t in range(frames.count):

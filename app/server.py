@@ -16,7 +16,7 @@ import time
 import numpy as np
 import viser
 
-from .coupled_scene import CoupledFingerScene
+from .coupled_scene import COUPLED_BASE, GRID_CENTRE, CoupledFingerScene
 from .errors import guarded
 from .gate import AccessGate, check_token
 from .grasp_scene import GraspObjectScene
@@ -33,8 +33,9 @@ LOG = logging.getLogger("fingerviz")
 
 LOOPBACK_HOSTS = frozenset({"127.0.0.1", "localhost", "::1"})
 
-#: Where the coupled finger's base stands, beside the palm (m, scene frame).
-COUPLED_BASE_M = (0.0, 0.24, 0.0)
+#: Where the coupled finger's base stands, beside the palm (m, scene frame): see
+#: :data:`app.coupled_scene.COUPLED_BASE` (and GRID_CENTRE, the grid under both).
+COUPLED_BASE_M = COUPLED_BASE
 #: The page's 3D view as first opened, with viser's default vertical field of view, a 1280 x 800
 #: window whose right 400 px the panel covers: the hand is framed in the rest.
 INITIAL_ASPECT = 1280.0 / 800.0
@@ -90,7 +91,7 @@ class FingervizApp(GraspListener):
 
         self.grid = self.server.scene.add_grid(
             "/grid", width=0.6, height=0.6, cell_size=0.01, section_size=0.05, plane="xy",
-            position=(0.0, 0.1, -0.0201),
+            position=GRID_CENTRE,
         )  # fmt: skip
         self.hand_scene = HandScene(self.server, self.state.hand)
         self.coupled_scene = CoupledFingerScene(
