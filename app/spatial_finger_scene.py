@@ -46,6 +46,7 @@ from .hand_meshes import (
     spherical_arc_meshes,
     spherical_axis_meshes,
 )
+from .scene_poses import set_pose
 from .units import mm_to_scene
 
 #: The longest force arrow (mm): each finger's arrows are scaled by f_i / max_j |f_j|.
@@ -228,23 +229,22 @@ class SpatialFingerNodes:
             frames = geometry.link_frames
             wxyz = vtf.SO3.from_matrix(frames[:, :3, :3]).wxyz
             positions = mm_to_scene(frames[:, :3, 3])
+            positions_list, wxyz_list = positions.tolist(), wxyz.tolist()
             for index, link in enumerate(LINK_NAMES):
                 handle = self.links.get(link)
                 if handle is None:
                     continue
-                pose = (tuple(positions[index]), tuple(wxyz[index]))
+                pose = (tuple(positions_list[index]), tuple(wxyz_list[index]))
                 if self._poses.get(link) == pose:
                     continue  # unchanged (e.g. the palm link, or links before theta7)
-                handle.position = positions[index]
-                handle.wxyz = wxyz[index]
+                set_pose(handle, *pose)
                 self._poses[link] = pose
             if overlay:
                 for link, handle in self.axes.items():
                     index = LINK_NAMES.index(link)
-                    pose = (tuple(positions[index]), tuple(wxyz[index]))
+                    pose = (tuple(positions_list[index]), tuple(wxyz_list[index]))
                     if self._axes_poses.get(link) != pose:
-                        handle.position = positions[index]
-                        handle.wxyz = wxyz[index]
+                        set_pose(handle, *pose)
                         self._axes_poses[link] = pose
         if ok_geometry and arrows:
             f = np.asarray(forces.f, dtype=float)
