@@ -26,7 +26,9 @@ samples are pooled):
    message handling) and reply -> frame (the page's React update and WebGL rendering), median
    over N changes (target: median <= 100 ms);
 5. start-up: ``python -m app`` from process start to its serving line, and from opening the
-   page to the first frame that shows the hand (target <= 5 s).
+   page to the first frame that shows the hand (target <= 5 s);
+6. the machine's load average around each phase (2 cores shared with others: wall times grow
+   with it; the server's CPU time per change, also printed, does not).
 """
 
 from __future__ import annotations
@@ -207,11 +209,13 @@ def slider_sweep(panel, n: int, finger_label: str, pages: Pages | None = None):
     values = np.round(np.linspace(low, high, n), 1)
     values[1::2] = values[1::2][::-1]  # alternate ends: every change is a real change
     times, sent = [], []
+    cpu = slider_sweep.cpu = []  # the handling thread's CPU time (insensitive to other load)
     for value in values:
         before = sum(pages.bytes[:1]) if pages is not None else 0
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         slider.value = float(value)
         times.append(time.perf_counter() - start)
+        cpu.append(time.thread_time() - start_cpu)
         if pages is not None and len(sent) < 20:
             pages.settle(0.15)
             sent.append(pages.bytes[0] - before)
@@ -322,6 +326,7 @@ def measure(root: Path, quick: bool, phase: str) -> dict:
                 panel = hand_panel(app)
                 slider_sweep(panel, 20, "finger 1")  # warm up
                 results["server_one"], sent = slider_sweep(panel, changes, "finger 1", pages)
+                results["server_one_cpu"] = slider_sweep.cpu
                 results["bytes_per_change"] = sent
                 results["server_all"] = slider_sweep(panel, changes, "all three")[0]
             with Pages(app.url, 10):
@@ -350,12 +355,19 @@ def run_phase(tree: Path, phase: str, quick: bool) -> dict:
     return json.loads(line[len("RESULTS ") :])
 
 
+def load_average() -> float:
+    """The machine's 1-minute load average (what else competes for its cores)."""
+    return float(os.getloadavg()[0])
+
+
 def pooled(samples: dict) -> dict:
     """Summaries of pooled raw samples: ms for times, bytes as they are, s for start-up."""
     out: dict = {}
     for key, values in samples.items():
         if key == "bytes_per_change":
             out[key] = float(np.median(values))
+        elif key == "load":
+            out[key] = {"median": float(np.median(values)), "max": float(np.max(values))}
         elif key in ("ready", "first_frame_after_open", "first_frame"):
             out.setdefault("startup", {})[key] = float(np.median(values))
         else:
@@ -374,6 +386,7 @@ def report(current: dict, baseline: dict | None, baseline_name: str) -> None:
         ("core floor: geometry + forces, 3 fingers", "core_floor", "median", "ms"),
         ("server: one theta2 change, one finger, 1 page", "server_one", "median", "ms"),
         ("  95th percentile", "server_one", "p95", "ms"),
+        ("  its CPU time (handling thread), median", "server_one_cpu", "median", "ms"),
         ("server: one change, all three fingers, 1 page", "server_all", "median", "ms"),
         ("server: one change, one finger, 10 pages", "server_ten", "median", "ms"),
         ("bytes a page receives per theta2 change", "bytes_per_change", None, "B"),
@@ -389,6 +402,8 @@ def report(current: dict, baseline: dict | None, baseline_name: str) -> None:
             "s",
         ),
         ("start-up: process -> first frame with hand", "startup", "first_frame", "s"),
+        ("machine load (1-min average) during the phases", "load", "median", ""),
+        ("  highest", "load", "max", ""),
     ]
     width = max(len(r[0]) for r in rows) + 2
     head = f"{'':{width}}{'this tree':>14}"
@@ -403,6 +418,12 @@ def report(current: dict, baseline: dict | None, baseline_name: str) -> None:
 
         now = get(current)
         digits = 0 if unit == "B" else 2
+        if key == "load" and now is not None:
+            line = f"{label:{width}}{now:>14.2f}"
+            if baseline is not None and get(baseline) is not None:
+                line += f"{get(baseline):>16.2f}"
+            print(line)
+            continue
         line = f"{label:{width}}{_cell(now, unit, digits):>14}"
         if baseline is not None:
             before = get(baseline)
@@ -450,9 +471,12 @@ def main() -> int:
     for phase in PHASES:
         for round_ in range(args.rounds):
             for name, tree in trees.items():
-                print(f"  {phase}, round {round_ + 1}: {name} ({tree})", flush=True)
+                load = load_average()
+                where = f"{name} ({tree}), load {load:.2f}"
+                print(f"  {phase}, round {round_ + 1}: {where}", flush=True)
                 for key, values in run_phase(tree, phase, args.quick).items():
                     samples[name].setdefault(key, []).extend(values)
+                samples[name].setdefault("load", []).extend([load, load_average()])
     current = pooled(samples["this tree"])
     baseline = pooled(samples["baseline"]) if "baseline" in samples else None
     name = args.baseline.name if args.baseline is not None else ""
