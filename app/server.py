@@ -8,6 +8,7 @@ GUI and scene (their finger choice, toggles, map, typed inputs, messages and cam
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -15,7 +16,7 @@ import time
 import numpy as np
 import viser
 
-from .coupled_scene import CoupledFingerScene
+from .coupled_scene import COUPLED_BASE, GRID_CENTRE, CoupledFingerScene
 from .errors import guarded
 from .gate import AccessGate, check_token
 from .grasp_scene import GraspObjectScene
@@ -32,8 +33,9 @@ LOG = logging.getLogger("fingerviz")
 
 LOOPBACK_HOSTS = frozenset({"127.0.0.1", "localhost", "::1"})
 
-#: Where the coupled finger's base stands, beside the palm (m, scene frame).
-COUPLED_BASE_M = (0.0, 0.24, 0.0)
+#: Where the coupled finger's base stands, beside the palm (m, scene frame): see
+#: :data:`app.coupled_scene.COUPLED_BASE` (and GRID_CENTRE, the grid under both).
+COUPLED_BASE_M = COUPLED_BASE
 #: The page's 3D view as first opened, with viser's default vertical field of view, a 1280 x 800
 #: window whose right 400 px the panel covers: the hand is framed in the rest.
 INITIAL_ASPECT = 1280.0 / 800.0
@@ -89,7 +91,7 @@ class FingervizApp(GraspListener):
 
         self.grid = self.server.scene.add_grid(
             "/grid", width=0.6, height=0.6, cell_size=0.01, section_size=0.05, plane="xy",
-            position=(0.0, 0.1, -0.0201),
+            position=GRID_CENTRE,
         )  # fmt: skip
         self.hand_scene = HandScene(self.server, self.state.hand)
         self.coupled_scene = CoupledFingerScene(
@@ -181,13 +183,25 @@ class FingervizApp(GraspListener):
         """The one function that pushes the state to the scene and every person's page."""
         if part in ("grasp", "hand"):  # a closing of other settings or another hand is stale
             self.grasps.cancel_unless(state.grasp.settings, state.hand.inputs.params)
-        with self.server.atomic():
-            if part == "coupled":
-                self.coupled_scene.show(state.coupled)
-            elif part == "grasp":
-                self.grasp_scene.show(state.grasp.settings.object)
-            else:
-                self.hand_scene.show(state.hand)
+        with self.batch():
+            self._push_parts(state, part)
+
+    def batch(self) -> contextlib.ExitStack:
+        """One change's messages leave together: the shared scene's and every page's (one
+        window per connection, sent when the block ends)."""
+        stack = contextlib.ExitStack()
+        stack.enter_context(self.server.atomic())
+        for session in self.session_list():
+            stack.enter_context(session.client.atomic())
+        return stack
+
+    def _push_parts(self, state: ReviewState, part: str) -> None:
+        if part == "coupled":
+            self.coupled_scene.show(state.coupled)
+        elif part == "grasp":
+            self.grasp_scene.show(state.grasp.settings.object)
+        else:
+            self.hand_scene.show(state.hand)
         for session in self.session_list():
             try:
                 if part == "coupled":
