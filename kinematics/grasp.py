@@ -63,6 +63,7 @@ from kinematics.interference import (
 )
 from kinematics.link_shapes import CONTACT_LINKS, LINK_CAPSULES
 from kinematics.spherical_finger import POINT_NAMES, finger_geometry
+from kinematics.spherical_finger_loops import PYTHON_COMPLEX, evaluate_chain
 from kinematics.spherical_finger_model import finger_model
 from kinematics.status import Status
 
@@ -1285,6 +1286,46 @@ def _d0_hessian_exact(ev: _Evaluation, frame: _FingerFrame) -> np.ndarray:
     return h
 
 
+def _d0_curvatures(frame: _FingerFrame, q: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """``(m, m)`` ``basis^T H(d0) basis``: the second derivatives of the actuator length d0(q)
+    (loop 4 of the closed chain, every joint) along the columns of ``basis (4, m)`` (unit),
+    at the pose itself, with no cache (accurate to ~1e-9 mm/rad^2, tested).
+
+    Complex step of a second derivative along a direction z (Lai and Crassidis 2008): with
+    w = exp(i pi / 4), ``f(x + h w) + f(x - h w) = 2 f + i h^2 f2 - h^4 f4 / 12 + ...``
+    (w^2 = i, w^4 = -1; f2, f4 the second and fourth derivatives), so
+    ``f2 = Im(f(x + h w z) + f(x - h w z)) / h^2``, with no subtractive cancellation of f and a
+    truncation of O(h^4). The chain is complex-analytic (its loops' closures in complex
+    numbers, as the model's complex-step Jacobians use). The mixed terms by polarisation,
+    ``z_a^T H z_b = (f2(z_a + z_b) - f2(z_a) - f2(z_b)) / 2``: m (m + 1) chain evaluations
+    (6 for the usual two-dimensional tangent space, d0 and one contact)."""
+    model = frame.model
+    params, k = model.params, model.constants
+    sr, sf = model.sigma_rssr, model.sigma_five_bar
+    h = _D0_CURVATURE_STEP
+    t1, t2, t6, t7 = (float(x) for x in q)
+
+    def second(z: np.ndarray) -> float:
+        z1, z2, z6, z7 = (float(x) for x in z)
+        total = 0.0
+        for sign in (1.0, -1.0):
+            d = (sign * h) * _EIGHTH_ROOT
+            chain = evaluate_chain(t1 + d * z1, t2 + d * z2, t6 + d * z6, t7 + d * z7, params,
+                                   k, sr, sf, PYTHON_COMPLEX)  # fmt: skip
+            total += chain.d0.imag
+        return total / (h * h)
+
+    m = basis.shape[1]
+    out = np.zeros((m, m))
+    for a in range(m):
+        out[a, a] = second(basis[:, a])
+    for a in range(m):
+        for b in range(a + 1, m):
+            mixed = 0.5 * (second(basis[:, a] + basis[:, b]) - out[a, a] - out[b, b])
+            out[a, b] = out[b, a] = mixed
+    return out
+
+
 def _contact_sites(ev: _Evaluation, obj: _Object) -> None:
     """Fill the 12 contact sites of an evaluation (4 links x (start, end, interior)).
 
@@ -1361,12 +1402,11 @@ _CHORD_REACH = 0.05
 _TRUST = 0.25
 #: the first move (rad) from a saddle along its direction of negative curvature.
 _ESCAPE = 0.02
-#: a reduced curvature below this fraction of the largest spring stiffness (from the cached
-#: Hessians) is checked again with fresh ones.
-_CURVATURE_MARGIN = 0.05
-#: d0's Hessian differences (step _FD_STEP) taken this close (rad) to a state count as fresh for
-#: its stability check (the solve's last pose, within the step's tolerance of the state).
-_FRESH_WITHIN = 1e-4
+#: the step (rad, along a unit direction) of d0's second derivatives by complex step in the
+#: stability check (:func:`_d0_curvatures`; truncation O(h^4), rounding ~1e-12 mm/rad^2).
+_D0_CURVATURE_STEP = 1e-3
+#: the root of unity of that complex step, exp(i pi / 4).
+_EIGHTH_ROOT = complex(math.sqrt(0.5), math.sqrt(0.5))
 #: states (same active set) through which the next step's pose is extrapolated (cubic).
 _EXTRAPOLATION_POINTS = 4
 
@@ -1707,11 +1747,18 @@ class _Problem:
         u = 0.5 * float(self.k @ (state.q - self.rest) ** 2)
         return u + (self.f10 * state.ev.d0 if mode == _FORCE else 0.0)
 
-    def curvature(self, state: _State, mode: str, fresh: bool = False):
+    def curvature(self, state: _State, mode: str):
         """Smallest eigenvalue (N mm/rad^2) of the Lagrangian's Hessian on the tangent space of
         the constraints that carry a load (d0 and the sites and stops with a multiplier), and
         its eigenvector (4,) in joint space: negative at a saddle, where the step's pose is not
-        a minimum. (inf, None) where the constraints fix the pose."""
+        a minimum. (inf, None) where the constraints fix the pose.
+
+        Exact at the state itself, with nothing cached or borrowed from the solve (whose
+        Hessian may be a chord from an earlier pose, and d0's difference part older still):
+        ``Z^T (K - sum_i nu_i H(g_i)) Z + w Z^T H(d0) Z``, Z an orthonormal basis of the
+        tangent space, the sites' Hessians in closed form at the state's evaluation
+        (:meth:`_Evaluation.site_hessian`), d0's along Z by complex step
+        (:func:`_d0_curvatures`), w = F (f10 under force control)."""
         target = state.ev.d0
         ids, rows, _ = self._rows(state.ev, state.sites, state.limits, mode, target)
         nu = np.array([state.multipliers.get(i, 0.0) for i in ids])
@@ -1723,15 +1770,16 @@ class _Problem:
         basis = _linalg.null_space(rows)
         if basis.shape[1] == 0:
             return math.inf, None
-        if fresh:  # the Lagrangian's Hessian at the state itself, d0's differences near it
-            if self._hessian is None or np.abs(self._hessian[0] - state.q).max() > _FRESH_WITHIN:
-                self._hessians(state.q, state.ev)
-            h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
-        elif state.hessian is not None:
-            h = state.hessian
-        else:
-            h = self._lagrangian_hessian(state.q, state.ev, ids, nu, mode)
+        h = self._k_diag.copy()
+        weight_d0 = self.f10 if mode == _FORCE else 0.0
+        for i, v in zip(ids, nu, strict=True):
+            if i == "d0":
+                weight_d0 -= v
+            elif not isinstance(i, tuple) and v != 0.0:
+                h = h - v * state.ev.site_hessian(i)
         reduced = basis.T @ h @ basis
+        if weight_d0 != 0.0:
+            reduced = reduced + weight_d0 * _d0_curvatures(self.frame, state.ev.q, basis)
         values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
         direction = basis @ vectors[:, 0]
         direction = direction * (1.0 if direction[np.argmax(np.abs(direction))] > 0 else -1.0)
@@ -1746,12 +1794,7 @@ class _Problem:
             abs(v) <= _MULTIPLIER_TOLERANCE for v in state.multipliers.values()
         ):
             return state  # no load on a curved constraint: the Hessian is K >= 0, a minimum
-        value, direction = self.curvature(state, mode)
-        exact = False
-        if direction is None or value > _CURVATURE_MARGIN * scale:
-            return state
-        if not exact:
-            value, direction = self.curvature(state, mode, fresh=True)
+        value, direction = self.curvature(state, mode)  # exact at the state: no cache
         if direction is None or value >= -1e-6 * scale:
             return state
         base = self.energy(state, mode)

@@ -507,6 +507,136 @@ def test_the_steps_are_equilibria_too() -> None:
         assert _equilibrium_residual(closing, row) < 5e-5
 
 
+def _hessian_by_differences(f, q: np.ndarray, h: float = 1e-4) -> np.ndarray:
+    """``(4, 4)`` the Hessian of a scalar f of a pose by central second differences, f taking a
+    batch of poses ``(n, 4)``."""
+    eye = np.eye(4) * h
+    shifts = [np.zeros(4)]
+    for i in range(4):
+        shifts += [eye[i], -eye[i]]
+        for j in range(i + 1, 4):
+            shifts += [eye[i] + eye[j], eye[i] - eye[j], -eye[i] + eye[j], -eye[i] - eye[j]]
+    values = iter(np.asarray(f(q + np.array(shifts)), dtype=float))
+    centre = next(values)
+    hess = np.zeros((4, 4))
+    for i in range(4):
+        plus, minus = next(values), next(values)
+        hess[i, i] = (plus - 2.0 * centre + minus) / h**2
+        for j in range(i + 1, 4):
+            pp, pm, mp, mm = next(values), next(values), next(values), next(values)
+            hess[i, j] = hess[j, i] = (pp - pm - mp + mm) / (4.0 * h**2)
+    return hess
+
+
+def _reduced_curvature(q, force, contact_force, obj, finger, link, springs) -> float:
+    """The smallest eigenvalue of the Lagrangian's Hessian ``U + F d0 - f g_link`` on the
+    tangent space of d0 and the link's gap (one point contact), everything by central
+    differences of public functions (``Springs.energy``, ``actuator_length``,
+    ``link_distances``)."""
+
+    def lagrangian(x):
+        return (springs.energy(x) + force * actuator_length(x, HAND.finger)
+                - contact_force * link_distances(x, obj, finger)[..., link])  # fmt: skip
+
+    rows = np.array([
+        _central(lambda x: actuator_length(x, HAND.finger), q),
+        _central(lambda x: link_distances(x, obj, finger)[link], q),
+    ])  # fmt: skip
+    basis = np.linalg.svd(rows)[2][2:].T  # (4, 2): orthonormal, rows @ basis = 0
+    reduced = basis.T @ _hessian_by_differences(lagrangian, q) @ basis
+    return float(np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0])
+
+
+def test_the_closing_leaves_the_symmetric_equilibrium_where_it_becomes_unstable() -> None:
+    """Finger 1 on the sphere case's ball from the spherical preset at f10 = 1 N: the
+    intermediate phalanx touches and the finger plane stays symmetric (theta2 at its start)
+    until that equilibrium loses its positive curvature, then turns. The row where the closing
+    leaves it is the row where a check of the curvature at every step, by central differences
+    of public functions, finds it unstable: every symmetric row the closing shows is a minimum,
+    and the symmetric equilibrium at the next row's d0 (solved independently by scipy's SLSQP
+    with theta2 held, on public functions) is not. (Before the check was exact at every step,
+    the closing showed six already-unstable symmetric rows: it left at row 21, not 15.)"""
+    from scipy.optimize import minimize
+
+    case = grasp_case("sphere")
+    closing = close_finger(case.obj, 0, start=case.start, f10=1.0)
+    springs, obj, link = closing.springs, case.obj, CONTACT_LINKS.index("intermediate")
+    turned = np.flatnonzero(np.abs(closing.q[:, 1] - closing.q[0, 1]) > 1e-9)
+    assert turned.size, "the finger plane never turns"
+    leave = int(turned[0])
+    loaded = [r for r in range(1, leave) if closing.in_contact[r].any()]
+    assert len(loaded) >= 3
+    for row in loaded:  # the symmetric rows shown: one point contact, stable
+        assert closing.in_contact[row].tolist() == [False, False, True, False]
+        value = _reduced_curvature(closing.q[row], closing.actuator_force[row],
+                                   closing.forces[row, link], obj, 0, link, springs)  # fmt: skip
+        assert value > 0.0, (row, value)
+
+    # the symmetric equilibrium at the leaving row's d0 (theta2 held at its start value)
+    theta2, target = float(closing.q[0, 1]), float(closing.d0[leave])
+
+    def pose(x):
+        return np.array([x[0], theta2, x[1], x[2]])
+
+    solved = minimize(
+        lambda x: float(springs.energy(pose(x))),
+        closing.q[leave - 1][[0, 2, 3]],
+        method="SLSQP",
+        constraints=[
+            {"type": "eq", "fun": lambda x: float(actuator_length(pose(x), HAND.finger)) - target},
+            {"type": "eq", "fun": lambda x: float(link_distances(pose(x), obj, 0)[link])},
+        ],
+        options={"ftol": 1e-14, "maxiter": 200},
+    )
+    assert solved.success, solved.message
+    q = pose(solved.x)
+    assert abs(float(actuator_length(q, HAND.finger)) - target) < 1e-7
+    grads = np.array([
+        _central(lambda x: actuator_length(x, HAND.finger), q),
+        _central(lambda x: link_distances(x, obj, 0)[link], q),
+    ])  # fmt: skip
+    # the multipliers: grad U = -F grad d0 + f grad g (least squares; the residual checks it)
+    grad_u = _central(springs.energy, q)
+    (lam, contact_force), *_ = np.linalg.lstsq(grads.T, grad_u, rcond=None)
+    assert np.abs(grads.T @ [lam, contact_force] - grad_u).max() < 1e-6 * np.abs(grad_u).max()
+    force = -float(lam)
+    assert force > 0.0 and contact_force > 0.0
+    value = _reduced_curvature(q, force, float(contact_force), obj, 0, link, springs)
+    assert value < 0.0, value
+
+
+def test_d0s_second_derivatives_by_complex_step_are_the_differences_of_its_gradient() -> None:
+    """The stability check's second derivatives of d0 along a tangent basis (complex step of
+    the closed chain) against central differences of the model's exact gradient, at rows of a
+    closing and at random poses within the stops (internal; measured within ~1e-9)."""
+    frame = grasp_module._FingerFrame(HAND, 0)
+    case = grasp_case("sphere")
+    closing = close_finger(case.obj, 0, start=case.start)
+    rng = np.random.default_rng(7)
+    poses = list(closing.q[:: max(1, len(closing) // 8)])
+    poses += list(LIMITS[:, 0] + rng.random((8, 4)) * (LIMITS[:, 1] - LIMITS[:, 0]))
+    h = 1e-6
+    checked = 0
+    for q in poses:
+        if frame.kinematics(q).status != Status.OK.value:
+            continue
+        columns = []
+        for j in range(4):
+            e = np.zeros(4)
+            e[j] = h
+            columns.append((frame.kinematics(q + e).grad_d0 - frame.kinematics(q - e).grad_d0)
+                           / (2 * h))  # fmt: skip
+        numeric = np.array(columns).T
+        numeric = 0.5 * (numeric + numeric.T)
+        for m in (1, 2, 3, 4):
+            basis = np.linalg.qr(rng.normal(size=(4, m)))[0]
+            value = grasp_module._d0_curvatures(frame, q, basis)
+            scale = max(float(np.abs(numeric).max()), 1.0)
+            np.testing.assert_allclose(value, basis.T @ numeric @ basis, atol=1e-7 * scale)
+        checked += 1
+    assert checked >= 8
+
+
 def test_the_papers_force_solve_is_a_special_case() -> None:
     """The four contacts at S1..S4 with n1..n4 and no springs: contact_forces's f (Eq 5)."""
     rng = np.random.default_rng(11)
