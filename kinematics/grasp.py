@@ -1747,6 +1747,31 @@ class _Problem:
         u = 0.5 * float(self.k @ (state.q - self.rest) ** 2)
         return u + (self.f10 * state.ev.d0 if mode == _FORCE else 0.0)
 
+    def _tangent_hessian(self, ev, ids, nu, mode, basis) -> tuple[np.ndarray, np.ndarray]:
+        """The Lagrangian's Hessian ``(4, 4)`` at the evaluation ``ev`` and its reduction
+        ``(m, m)`` on the tangent space spanned by ``basis (4, m)`` (orthonormal), the latter
+        exact: the springs' K and the sites' Hessians in closed form at ``ev``
+        (:meth:`_Evaluation.site_hessian`), d0's along the basis by complex step
+        (:func:`_d0_curvatures`), with weight w = F (f10 under force control). The full
+        Hessian takes d0's closed-form part and the kept remainder from differences (never
+        refreshed here), corrected on the tangent space to the exact reduction."""
+        h = self._k_diag.copy()
+        weight_d0 = self.f10 if mode == _FORCE else 0.0
+        for i, v in zip(ids, nu, strict=True):
+            if i == "d0":
+                weight_d0 -= v
+            elif not isinstance(i, tuple) and v != 0.0:
+                h = h - v * ev.site_hessian(i)
+        if weight_d0 == 0.0:
+            return h, basis.T @ h @ basis
+        known = _d0_hessian_exact(ev, self.frame)
+        if self._hessian is not None:
+            known = known + self._hessian[1]
+        h = h + weight_d0 * known
+        correction = weight_d0 * (_d0_curvatures(self.frame, ev.q, basis) - basis.T @ known @ basis)
+        h = h + basis @ correction @ basis.T
+        return h, basis.T @ h @ basis
+
     def curvature(self, state: _State, mode: str):
         """Smallest eigenvalue (N mm/rad^2) of the Lagrangian's Hessian on the tangent space of
         the constraints that carry a load (d0 and the sites and stops with a multiplier), and
@@ -1770,16 +1795,9 @@ class _Problem:
         basis = _linalg.null_space(rows)
         if basis.shape[1] == 0:
             return math.inf, None
-        h = self._k_diag.copy()
-        weight_d0 = self.f10 if mode == _FORCE else 0.0
-        for i, v in zip(ids, nu, strict=True):
-            if i == "d0":
-                weight_d0 -= v
-            elif not isinstance(i, tuple) and v != 0.0:
-                h = h - v * state.ev.site_hessian(i)
-        reduced = basis.T @ h @ basis
-        if weight_d0 != 0.0:
-            reduced = reduced + weight_d0 * _d0_curvatures(self.frame, state.ev.q, basis)
+        h, reduced = self._tangent_hessian(state.ev, ids, nu, mode, basis)
+        # the Hessian at the state, exact on its tangent space: the next step's chord
+        state.hessian, state.hessian_q = h, state.ev.q
         values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
         direction = basis @ vectors[:, 0]
         direction = direction * (1.0 if direction[np.argmax(np.abs(direction))] > 0 else -1.0)
@@ -1833,8 +1851,9 @@ class _Problem:
             nu = _least_squares(rows, b)
             r = b - rows.T @ nu if len(ids) else b
             basis = _linalg.null_space(rows)
-            h = self._lagrangian_hessian(q, ev, ids, nu, mode)
-            reduced = basis.T @ h @ basis
+            # exact on the tangent space (the kept differences of d0 may come from far along
+            # the path, and miss the negative curvature the descent must follow)
+            h, reduced = self._tangent_hessian(ev, ids, nu, mode, basis)
             values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
             scale = max(float(np.abs(b).max()), 1e-12)
             if (np.all(values > 0.0) and float(np.abs(c).max() if len(c) else 0.0) < 1e-4
