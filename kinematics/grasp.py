@@ -1033,6 +1033,9 @@ _C, _O3, _O4, _O6, _O7, _TIP = (_NAMES.index(n) for n in ("C", "O3", "O4", "O6",
 #: cranks' far ends O3, O4 and the phalanges; O2, O5 (and C) are fixed on the proximal link.
 _ON_COUPLER = np.array([_O3, _O4, _O6, _O7, _TIP])
 _ON_COUPLER_SET = frozenset(_ON_COUPLER.tolist())
+#: the phalanges' start points, on the hinge of their own joint (theta6 at O6, theta7 at O7):
+#: the terms of that joint vanish there, so a phalanx's point Hessians are linear along it.
+_HINGE_SET = frozenset((_O6, _O7))
 assert _P11 == len(_NAMES) - 1
 _MOVING = slice(0, _P11)
 #: sites in order (link 0 start, end, interior, link 1 start, ...): point index of the ends
@@ -1108,39 +1111,48 @@ class _Evaluation:
             self._rates = (self.coupler_rate, fr._turn(float(self.q[0]) - fr._theta1_home) @ w_dot)
         return self._rates
 
-    def point_hessian_along(self, i: int, m: np.ndarray) -> np.ndarray:
+    def point_hessian_along(
+        self, i: int, m: np.ndarray, point: np.ndarray | None = None, jac: np.ndarray | None = None
+    ) -> np.ndarray:
         """``(4, 4)`` the second derivatives of the named point i contracted with the vector m
         (``m . d2 x_i / dq dq``, what a site's Hessian needs), exact from the mechanism's
         structure (the coupler's angular acceleration to ~1e-10): theta1 turns everything
         rigidly about the O1 axis e1; theta2 turns the 4R's coupler (and what rides on it) about
         C with angular velocity w(theta2); theta6 and theta7 are hinges on the coupler along
         a = O3 -> O4 (through O6 and O7). In a few dot products: ``m . (u x v) = v . (m x u)``
-        and ``u x (u x v) = u (u . v) - v`` for a unit u."""
-        p, jac, fr = self.points, self.jacobians, self.frame
+        and ``u x (u x v) = u (u . v) - v`` for a unit u.
+
+        ``point`` (3,) and ``jac`` (3, 4): a point carried by the same bodies as point i (on
+        the segment from a point whose terms vanish there, O6 or O7, to i): every term is
+        linear in the point and its Jacobian, so this is the segment's interpolation of the
+        ends' values in one call."""
+        p, fr = self.points, self.frame
+        x = p[i] if point is None else point
+        jx = self.jacobians[i] if jac is None else jac
         m0, m1, m2 = float(m[0]), float(m[1]), float(m[2])
         h = np.zeros((4, 4))
         if i in _ON_COUPLER_SET:
             w, w_dot = self.coupler_rates()
-            r = p[i] - p[_C]
+            r = x - p[_C]
             wr = _cross3(w, r)
             h[1, 1] = float(m @ (_cross3(w_dot, r) + _cross3(w, wr)))
-            mixed = _cross3((m0, m1, m2), w) @ jac[i, :, 2:]  # m . (w x J_6), m . (w x J_7)
+            mixed = _cross3((m0, m1, m2), w) @ jx[:, 2:]  # m . (w x J_6), m . (w x J_7)
             h[1, 2:] = mixed
             h[2:, 1] = mixed
             if i == _O7 or i == _TIP:
                 a = p[_O4] - p[_O3]
                 a = a / math.sqrt(float(a @ a))
                 ma = float(m @ a)
-                v = p[i] - p[_O6]
+                v = x - p[_O6]
                 h[2, 2] = ma * float(a @ v) - float(m @ v)
                 if i == _TIP:
-                    v = p[_TIP] - p[_O7]
+                    v = x - p[_O7]
                     h[2, 3] = h[3, 2] = h[3, 3] = ma * float(a @ v) - float(m @ v)
         if i != _P11:
             e = fr._axis
-            v = p[i] - fr._o1
+            v = x - fr._o1
             h[0, 0] = float(m @ e) * float(e @ v) - float(m @ v)
-            turned = _cross3((m0, m1, m2), e) @ jac[i, :, 1:]  # m . (e1 x J_j)
+            turned = _cross3((m0, m1, m2), e) @ jx[:, 1:]  # m . (e1 x J_j)
             h[0, 1:] = turned
             h[1:, 0] = turned
         return h
@@ -1160,10 +1172,13 @@ class _Evaluation:
         jx = (1.0 - s) * self.jacobians[ia] + s * self.jacobians[ib]
         phi_h = self.obj._phi_hessian_at(x)
         h = jx.T @ (phi_h @ jx)
-        if s < 1.0:
-            h = h + (1.0 - s) * self.point_hessian_along(ia, m)
-        if s > 0.0:
-            h = h + s * self.point_hessian_along(ib, m)
+        if 0.0 < s < 1.0 and ia in _HINGE_SET:  # a phalanx: one call at x (linear in it)
+            h = h + self.point_hessian_along(ib, m, x, jx)
+        else:
+            if s < 1.0:
+                h = h + (1.0 - s) * self.point_hessian_along(ia, m)
+            if s > 0.0:
+                h = h + s * self.point_hessian_along(ib, m)
         if kind == 2:
             d = self.points[ib] - self.points[ia]
             g_ss = float(d @ phi_h @ d)
@@ -1286,34 +1301,49 @@ def _d0_hessian_exact(ev: _Evaluation, frame: _FingerFrame) -> np.ndarray:
     return h
 
 
-def _d0_curvatures(frame: _FingerFrame, q: np.ndarray, basis: np.ndarray) -> np.ndarray:
+def _d0_curvatures(
+    frame: _FingerFrame, q: np.ndarray, basis: np.ndarray, d0: float | None = None
+) -> np.ndarray:
     """``(m, m)`` ``basis^T H(d0) basis``: the second derivatives of the actuator length d0(q)
     (loop 4 of the closed chain, every joint) along the columns of ``basis (4, m)`` (unit),
-    at the pose itself, with no cache (accurate to ~1e-9 mm/rad^2, tested).
+    at the pose itself, with no cache.
 
-    Complex step of a second derivative along a direction z (Lai and Crassidis 2008): with
-    w = exp(i pi / 4), ``f(x + h w) + f(x - h w) = 2 f + i h^2 f2 - h^4 f4 / 12 + ...``
-    (w^2 = i, w^4 = -1; f2, f4 the second and fourth derivatives), so
-    ``f2 = Im(f(x + h w z) + f(x - h w z)) / h^2``, with no subtractive cancellation of f and a
-    truncation of O(h^4). The chain is complex-analytic (its loops' closures in complex
-    numbers, as the model's complex-step Jacobians use). The mixed terms by polarisation,
-    ``z_a^T H z_b = (f2(z_a + z_b) - f2(z_a) - f2(z_b)) / 2``: m (m + 1) chain evaluations
-    (6 for the usual two-dimensional tangent space, d0 and one contact)."""
+    Complex step of a second derivative f2 along a direction z (f4: the fourth). Exact (``d0``
+    None; Lai and Crassidis 2008): with w = exp(i pi / 4) (w^2 = i, w^4 = -1),
+    ``f(x + h w z) + f(x - h w z) = 2 f + i h^2 f2 - h^4 f4 / 12 + ...``, so
+    ``f2 = Im(f(x + h w z) + f(x - h w z)) / h^2``, with no subtractive cancellation and a
+    truncation of O(h^4) (h = 1e-3: within ~1e-9 mm/rad^2 of differences of the exact
+    gradient, tested). The reading (``d0`` = d0(q) given): one evaluation per direction,
+    ``f(x + i h z) = f + i h f1 - h^2 f2 / 2 + h^4 f4 / 24 - ...``, so
+    ``f2 = 2 (f - Re f(x + i h z)) / h^2``, whose subtraction loses ~1e-6 mm/rad^2 at
+    h = 3e-4 (the largest error over 300 random poses within the stops: 1.8e-6; tested within
+    1e-4). The chain is complex-analytic (its loops' closures in complex numbers, as the
+    model's complex-step Jacobians use). The mixed terms by polarisation,
+    ``z_a^T H z_b = (f2(z_a + z_b) - f2(z_a) - f2(z_b)) / 2``: m (m + 1) / 2 directions (3 for
+    the usual two-dimensional tangent space, d0 and one contact), two evaluations each for the
+    exact value, one for the reading."""
     model = frame.model
     params, k = model.params, model.constants
     sr, sf = model.sigma_rssr, model.sigma_five_bar
-    h = _D0_CURVATURE_STEP
     t1, t2, t6, t7 = (float(x) for x in q)
 
-    def second(z: np.ndarray) -> float:
+    def at(d: complex, z: np.ndarray) -> complex:
         z1, z2, z6, z7 = (float(x) for x in z)
-        total = 0.0
-        for sign in (1.0, -1.0):
-            d = (sign * h) * _EIGHTH_ROOT
-            chain = evaluate_chain(t1 + d * z1, t2 + d * z2, t6 + d * z6, t7 + d * z7, params,
-                                   k, sr, sf, PYTHON_COMPLEX)  # fmt: skip
-            total += chain.d0.imag
-        return total / (h * h)
+        return evaluate_chain(t1 + d * z1, t2 + d * z2, t6 + d * z6, t7 + d * z7, params, k,
+                              sr, sf, PYTHON_COMPLEX).d0  # fmt: skip
+
+    if d0 is None:
+        h = _D0_CURVATURE_STEP
+        step = h * _EIGHTH_ROOT
+
+        def second(z: np.ndarray) -> float:
+            return (at(step, z).imag + at(-step, z).imag) / (h * h)
+
+    else:
+        h = _D0_READING_STEP
+
+        def second(z: np.ndarray) -> float:
+            return 2.0 * (d0 - at(1j * h, z).real) / (h * h)
 
     m = basis.shape[1]
     out = np.zeros((m, m))
@@ -1407,6 +1437,13 @@ _ESCAPE = 0.02
 _D0_CURVATURE_STEP = 1e-3
 #: the root of unity of that complex step, exp(i pi / 4).
 _EIGHTH_ROOT = complex(math.sqrt(0.5), math.sqrt(0.5))
+#: the step (rad) of the one-evaluation reading of those second derivatives (the real part of
+#: a complex step; error ~1e-6 mm/rad^2, rounding), and the margin (N mm/rad^2 per N of
+#: actuator force, 500 times the largest error measured) below which the reading of the reduced
+#: curvature is replaced by the exact value: every reading that decides, a loss of stability or
+#: a curvature within the margin of 0, is exact.
+_D0_READING_STEP = 3e-4
+_READING_MARGIN = 1e-3
 #: states (same active set) through which the next step's pose is extrapolated (cubic).
 _EXTRAPOLATION_POINTS = 4
 
@@ -1747,14 +1784,17 @@ class _Problem:
         u = 0.5 * float(self.k @ (state.q - self.rest) ** 2)
         return u + (self.f10 * state.ev.d0 if mode == _FORCE else 0.0)
 
-    def _tangent_hessian(self, ev, ids, nu, mode, basis) -> tuple[np.ndarray, np.ndarray]:
-        """The Lagrangian's Hessian ``(4, 4)`` at the evaluation ``ev`` and its reduction
-        ``(m, m)`` on the tangent space spanned by ``basis (4, m)`` (orthonormal), the latter
-        exact: the springs' K and the sites' Hessians in closed form at ``ev``
+    def _tangent_hessian(
+        self, ev, ids, nu, mode, basis, exact: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """The Lagrangian's Hessian ``(4, 4)`` at the evaluation ``ev``, its reduction
+        ``(m, m)`` on the tangent space spanned by ``basis (4, m)`` (orthonormal), and d0's
+        weight w = F in it (f10 under force control). The reduction is taken at ``ev`` with
+        nothing kept from other poses: the springs' K, the sites' Hessians in closed form
         (:meth:`_Evaluation.site_hessian`), d0's along the basis by complex step
-        (:func:`_d0_curvatures`), with weight w = F (f10 under force control). The full
-        Hessian takes d0's closed-form part and the kept remainder from differences (never
-        refreshed here), corrected on the tangent space to the exact reduction."""
+        (:func:`_d0_curvatures`: exact, or the one-evaluation reading, within ~1e-6 |w|). The
+        full Hessian takes d0's closed-form part and the kept remainder from differences (never
+        refreshed here), corrected on the tangent space to that reduction."""
         h = self._k_diag.copy()
         weight_d0 = self.f10 if mode == _FORCE else 0.0
         for i, v in zip(ids, nu, strict=True):
@@ -1763,14 +1803,15 @@ class _Problem:
             elif not isinstance(i, tuple) and v != 0.0:
                 h = h - v * ev.site_hessian(i)
         if weight_d0 == 0.0:
-            return h, basis.T @ h @ basis
+            return h, basis.T @ h @ basis, 0.0
         known = _d0_hessian_exact(ev, self.frame)
         if self._hessian is not None:
             known = known + self._hessian[1]
         h = h + weight_d0 * known
-        correction = weight_d0 * (_d0_curvatures(self.frame, ev.q, basis) - basis.T @ known @ basis)
+        d0_part = _d0_curvatures(self.frame, ev.q, basis, None if exact else ev.d0)
+        correction = weight_d0 * (d0_part - basis.T @ known @ basis)
         h = h + basis @ correction @ basis.T
-        return h, basis.T @ h @ basis
+        return h, basis.T @ h @ basis, weight_d0
 
     def curvature(self, state: _State, mode: str):
         """Smallest eigenvalue (N mm/rad^2) of the Lagrangian's Hessian on the tangent space of
@@ -1795,10 +1836,13 @@ class _Problem:
         basis = _linalg.null_space(rows)
         if basis.shape[1] == 0:
             return math.inf, None
-        h, reduced = self._tangent_hessian(state.ev, ids, nu, mode, basis)
-        # the Hessian at the state, exact on its tangent space: the next step's chord
-        state.hessian, state.hessian_q = h, state.ev.q
+        h, reduced, weight_d0 = self._tangent_hessian(state.ev, ids, nu, mode, basis, False)
         values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
+        if values[0] < _READING_MARGIN * abs(weight_d0):  # near or below 0: exact
+            h, reduced, _ = self._tangent_hessian(state.ev, ids, nu, mode, basis, True)
+            values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
+        # the Hessian at the state, right on its tangent space: the next step's chord
+        state.hessian, state.hessian_q = h, state.ev.q
         direction = basis @ vectors[:, 0]
         direction = direction * (1.0 if direction[np.argmax(np.abs(direction))] > 0 else -1.0)
         return float(values[0]), direction
@@ -1853,7 +1897,7 @@ class _Problem:
             basis = _linalg.null_space(rows)
             # exact on the tangent space (the kept differences of d0 may come from far along
             # the path, and miss the negative curvature the descent must follow)
-            h, reduced = self._tangent_hessian(ev, ids, nu, mode, basis)
+            h, reduced, _ = self._tangent_hessian(ev, ids, nu, mode, basis, False)
             values, vectors = _linalg.eigh(0.5 * (reduced + reduced.T))
             scale = max(float(np.abs(b).max()), 1e-12)
             if (np.all(values > 0.0) and float(np.abs(c).max() if len(c) else 0.0) < 1e-4

@@ -608,7 +608,9 @@ def test_the_closing_leaves_the_symmetric_equilibrium_where_it_becomes_unstable(
 def test_d0s_second_derivatives_by_complex_step_are_the_differences_of_its_gradient() -> None:
     """The stability check's second derivatives of d0 along a tangent basis (complex step of
     the closed chain) against central differences of the model's exact gradient, at rows of a
-    closing and at random poses within the stops (internal; measured within ~1e-9)."""
+    closing and at random poses within the stops (internal; measured within ~1e-9), and its
+    one-evaluation reading against them (within a tenth of the margin below which the check
+    takes the exact value; measured within 2e-6)."""
     frame = grasp_module._FingerFrame(HAND, 0)
     case = grasp_case("sphere")
     closing = close_finger(case.obj, 0, start=case.start)
@@ -633,6 +635,9 @@ def test_d0s_second_derivatives_by_complex_step_are_the_differences_of_its_gradi
             value = grasp_module._d0_curvatures(frame, q, basis)
             scale = max(float(np.abs(numeric).max()), 1.0)
             np.testing.assert_allclose(value, basis.T @ numeric @ basis, atol=1e-7 * scale)
+            # the one-evaluation reading: within a tenth of the check's margin of the exact
+            reading = grasp_module._d0_curvatures(frame, q, basis, frame.kinematics(q).d0)
+            np.testing.assert_allclose(reading, value, atol=0.1 * grasp_module._READING_MARGIN)
         checked += 1
     assert checked >= 8
 
