@@ -561,7 +561,9 @@ def test_the_closing_leaves_the_symmetric_equilibrium_where_it_becomes_unstable(
     case = grasp_case("sphere")
     closing = close_finger(case.obj, 0, start=case.start, f10=1.0)
     springs, obj, link = closing.springs, case.obj, CONTACT_LINKS.index("intermediate")
-    turned = np.flatnonzero(np.abs(closing.q[:, 1] - closing.q[0, 1]) > 1e-9)
+    # (an unstable symmetric row drifts off exponentially, 2e-6 rad after six rows before the
+    # check was exact; the escape turns the plane by more than 0.02 rad)
+    turned = np.flatnonzero(np.abs(closing.q[:, 1] - closing.q[0, 1]) > 1e-3)
     assert turned.size, "the finger plane never turns"
     leave = int(turned[0])
     loaded = [r for r in range(1, leave) if closing.in_contact[r].any()]
