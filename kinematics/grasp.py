@@ -30,8 +30,11 @@ quasi-static closing", gives every equation and every choice):
 
 Everything is in the palm frame H, mm, rad, N. Solver: a warm-started active-set Newton method
 on the KKT system (exact first derivatives from
-:meth:`kinematics.spherical_finger_model.FingerModel.point_motion`, Hessians by differences of
-those exact gradients), with scipy's SLSQP as fallback.
+:meth:`kinematics.spherical_finger_model.FingerModel.point_motion`, the sites' second
+derivatives in closed form, d0's by differences of its exact gradient), with scipy's SLSQP as
+fallback. Every loaded step is checked to be a minimum (the reduced curvature of the Lagrangian
+at the step's pose, d0's part by complex step of the closed chain); a saddle is left along its
+direction of negative curvature.
 """
 
 from __future__ import annotations
@@ -1819,12 +1822,14 @@ class _Problem:
         its eigenvector (4,) in joint space: negative at a saddle, where the step's pose is not
         a minimum. (inf, None) where the constraints fix the pose.
 
-        Exact at the state itself, with nothing cached or borrowed from the solve (whose
+        Taken at the state itself, with nothing cached or borrowed from the solve (whose
         Hessian may be a chord from an earlier pose, and d0's difference part older still):
         ``Z^T (K - sum_i nu_i H(g_i)) Z + w Z^T H(d0) Z``, Z an orthonormal basis of the
         tangent space, the sites' Hessians in closed form at the state's evaluation
         (:meth:`_Evaluation.site_hessian`), d0's along Z by complex step
-        (:func:`_d0_curvatures`), w = F (f10 under force control)."""
+        (:func:`_d0_curvatures`), w = F (f10 under force control): first its one-evaluation
+        reading (error ~1e-6 |w|), then, wherever that is below ``_READING_MARGIN |w|``
+        (near or below 0), the exact value, so that every value that decides is exact."""
         target = state.ev.d0
         ids, rows, _ = self._rows(state.ev, state.sites, state.limits, mode, target)
         nu = np.array([state.multipliers.get(i, 0.0) for i in ids])
