@@ -116,7 +116,11 @@ def _equilibrium_residual(closing, row: int = -1) -> float:
                 def gap(x, k=link, i=site, s=at):
                     return _site_gap(x, closing.obj, closing.finger, k, i, s)
 
-                grad_g = _central(gap, q)
+                # an interior site held at s (a flat contact up to a face's edge) sits where the
+                # object's distance is only once differentiable (its curvature jumps at the
+                # edge): central differences err by O(h) there (1.7e-6 relative at h = 1e-6 in
+                # a box placement hypothesis found), so a smaller step
+                grad_g = _central(gap, q, 1e-8 if at is not None else 1e-6)
                 residual = residual - force * grad_g
                 terms.append(force * grad_g)
     scale = max(float(np.abs(t).max()) for t in terms)
