@@ -166,6 +166,8 @@ def attach_store(app: FingervizApp, store: ReviewStore | None, saved: object) ->
     if saved is not None:
         store.serializer.restore(app.state, saved)
         print(f"fingerviz: restored the review saved in {store.path}", flush=True)
+        for message in getattr(saved, "messages", ()):
+            print(f"fingerviz: {store.path}: {message}", flush=True)
     store.attach(app.state)
 
 

@@ -17,14 +17,15 @@ The panel (a folder of the Hand tab) calls :mod:`kinematics.design` and shows wh
   or "Best cell". Its design is drawn as a ghost beside the hand (:mod:`app.design_ghost`,
   this person's scene only) at the pose the review would take, in its own colours; "Load
   chosen cell" loads exactly that design (:meth:`kinematics.design.DesignSweep.design`) into
-  the shared review, as one step that "Undo last design load" reverts
-  (:meth:`app.state.ReviewState.load_design`).
+  the shared review, as one change of the review's history that the activity line names
+  ("loaded the sweep's cell c2 = 8 mm, a2 = 50 mm") and its *Undo last change* reverts,
+  exactly, like any other change (:meth:`app.state.ReviewState.load_design`).
 * **Suggest a fix**: :func:`kinematics.design.suggest_design` for this person's finger pose,
   the fields named (default: the two swept), and the target min f_i / f10; the changes are
   named in the user's units, the candidate is drawn as a ghost, "Apply suggestion" loads it.
 
 The sweep, its map, the chosen cell, the suggestion and the ghost are this person's; loading a
-design and undoing a load change the shared review.
+design changes the shared review (and the review's one Undo reverts it).
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ EXPLORER_NOTE = (
     "Sweep two fields of the design over ranges you type (mm, °), for a measure; the map is "
     "yours. Pick a cell with the two sliders under the map (or *Best cell*): it is drawn as a "
     "ghost beside the hand, in its own colours. *Load chosen cell* puts it into the shared "
-    "review, as one step that *Undo last design load* reverts."
+    "review, as one step that *Undo last change* (above the tabs) reverts."
 )
 SUGGEST_NOTE = (
     "The nearest design (smallest relative change of the fields you name: names as in the "
@@ -270,7 +271,6 @@ class DesignExplorer:
         self._marker_shown: str | None = None
         self._verdict_key: tuple | None = None
         self._design_shown: SphericalFingerParams | None = None
-        self._undo_shown: object = ()
         self._box_shown: dict[int, str] = {}  # id(box) -> the text last accepted
         self._suggest_where, self._suggest_seconds = "home", 0.0
         self.sweeps = LatestWorker(f"fingerviz-sweep-{session.id}")
@@ -344,10 +344,6 @@ class DesignExplorer:
                     "Apply suggestion", visible=False,
                     hint="loads the suggested design into the shared review (Undo reverts it)",
                 )  # fmt: skip
-            self.undo = gui.add_button(
-                "Undo last design load", disabled=True,
-                hint="reverts the last design loaded from an explorer (shared)",
-            )  # fmt: skip
         self._fields_auto = str(self.fields_box.value)
         self._reset_axis("x", design)
         self._reset_axis("y", design)
@@ -384,8 +380,6 @@ class DesignExplorer:
         self.suggest_apply.on_click(lambda _e: on_apply())
         on_stop = guard("cancel")(self.cancel_suggestion)
         self.suggest_cancel.on_click(lambda _e: on_stop())
-        on_undo = guard("undo")(self.undo_load)
-        self.undo.on_click(lambda _e: on_undo())
 
     @property
     def _syncing(self) -> bool:
@@ -817,7 +811,7 @@ class DesignExplorer:
         except ValueError as error:
             text = translate_core_message(str(error))
             raise InputRefused(f"{candidate.what} cannot be loaded: {text}") from None
-        self._say(f"Loaded {candidate.what}. *Undo last design load* reverts it.")
+        self._say(f"Loaded {candidate.what}. *Undo last change* (above the tabs) reverts it.")
         self._request_ghost()
 
     # -- the ghost and the verdicts (light jobs) --------------------------------------------
@@ -1069,14 +1063,8 @@ class DesignExplorer:
         self.suggest_apply.visible = False
         self._say_suggestion(
             str(self.suggest_text.content).replace("If applied:", "Applied:")
-            + "  \n_Applied to the review; *Undo last design load* reverts it._"
+            + "  \n_Applied to the review; *Undo last change* (above the tabs) reverts it._"
         )
-
-    # -- undo -------------------------------------------------------------------------------
-    def undo_load(self) -> None:
-        load = self.state.undo_design_load()
-        self._say(f"Undone: loading {load.what}.")
-        self._request_ghost()
 
     # -- state -> widgets -------------------------------------------------------------------
     def show(self, view: HandView) -> None:
@@ -1098,13 +1086,6 @@ class DesignExplorer:
             self._request_ghost()
         elif self.ghost is not None and self.ghost.visible:
             self._request_ghost()  # the pose moved: the ghost follows
-        last = self.state.last_design_load
-        if last is not self._undo_shown:
-            self._undo_shown = last
-            self.undo.disabled = last is None
-            self.undo.hint = (
-                "nothing to undo" if last is None else f"reverts loading {last.what} (shared)"
-            )
 
     def _say(self, text: str) -> None:
         if self.status.content != text:

@@ -9,10 +9,12 @@ the last change's *before* snapshot back: it is generic, it knows nothing of sli
 What is undoable: every change of the shared review's inputs, i.e. of
 :class:`app.state.ReviewInputs`: the pose of each finger (sliders, the map's sliders, grasp
 presets, reset, the fingertip target and its gizmo), f10, the finger design (Apply in the
-design editor, a design or a review loaded from a file), the coupled finger's target, solver,
-parameter set, dphi and comparison, and (when the app holds them) the grasp settings. What is
-not: what each person only looks at (their finger choice, display toggles, camera, the map's
-force, the tour) and what leaves the review unchanged (saving, exporting). Undo is shared, like
+design editor, a cell or a suggestion loaded by the Design explorer, a review loaded from a
+file), the coupled finger's target, solver, parameter set, dphi and comparison, and the grasp
+settings (the object, its place and size, the start preset, f10, mu, steps, a grasp case; not
+the closing's result, which a change of them drops, nor a person's playback). What is not:
+what each person only looks at (their finger choice, display toggles, camera, the map's force,
+the tour) and what leaves the review unchanged (saving, exporting). Undo is shared, like
 the review: it reverts the last change whoever made it, and the activity line says whose.
 
 Who made a change comes from :func:`acting`, a per-thread context that the app's guarded GUI
@@ -247,6 +249,26 @@ def _design_words(before: Any, after: Any) -> list[str]:
     return ["design: " + ", ".join(words)] if words else ["design"]
 
 
+def _grasp_words(before: Any, after: Any) -> str:
+    """The grasp settings' change (two :class:`app.grasp_state.GraspSettings`) in words."""
+    if before is None or after is None:
+        return "grasp settings"
+    if after.case != before.case and after.case != "custom":
+        return f"grasp: the {after.case} case"
+    words = []
+    if after.object != before.object:
+        words.append(after.object.describe())
+    if after.start != before.start:
+        words.append(f"start {after.start}")
+    if after.f10 != before.f10:
+        words.append(f"f10 {_short(before.f10)} → {_short(after.f10)} N")
+    if after.mu != before.mu:
+        words.append(f"μ {_short(before.mu)} → {_short(after.mu)}")
+    if after.steps != before.steps:
+        words.append(f"{after.steps} steps")
+    return "grasp: " + (", ".join(words) if words else "settings")
+
+
 def describe(before: Any, after: Any) -> str:
     """A few words for the change from ``before`` to ``after`` (two ReviewInputs)."""
     parts: list[str] = []
@@ -277,8 +299,9 @@ def describe(before: Any, after: Any) -> str:
         if coupled_a.compare != coupled_b.compare:
             words.append("comparing both solvers" if coupled_b.compare else "one solver")
         parts.append("coupled finger: " + ", ".join(words))
-    if getattr(before, "grasp", None) != getattr(after, "grasp", None):
-        parts.append("grasp settings")
+    grasp_a, grasp_b = getattr(before, "grasp", None), getattr(after, "grasp", None)
+    if grasp_a != grasp_b:
+        parts.append(_grasp_words(grasp_a, grasp_b))
     return "; ".join(parts) if parts else "no visible change"
 
 

@@ -16,9 +16,14 @@ or ``--state-file PATH``. A start without ``--resume`` keeps the saved review as
 ``review.previous.json`` before its first write. One app at a time saves to a file (an
 exclusive lock on ``review.json.lock``); a second one started on the same file does not save.
 
-The format is pluggable (:class:`ReviewSerializer`): :data:`STATE_V1` is a minimal versioned
-JSON of what :class:`app.state.ReviewState` holds, to be replaced by the review file format of
-:mod:`app.review` (issue 11) when that lands, through the same four methods.
+The format (:class:`ReviewSerializer`, :data:`REVIEW_FILE`) is the review file of
+:mod:`app.review` (``"format": "fingerviz-review"``, versioned, validated key by key): the state
+file is a review file, which *Load review* or ``fingerviz --review`` open too, and ``--resume``
+restores everything a review file holds (the design, every finger's pose, f10 and preset, the
+coupled finger, the grasp settings with an uploaded mesh). A state file of the earlier minimal
+format (:class:`StateV1`, ``"format": "fingerviz-state"``, version 1: the hand and the coupled
+finger, no grasp) is migrated on reading, with a message saying so; the next write replaces it
+by a review file.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -151,8 +156,8 @@ class StateCapture:
 
 
 class StateV1:
-    """A minimal versioned JSON of :class:`app.state.ReviewState`'s inputs (until
-    :mod:`app.review` lands)::
+    """The earlier minimal versioned JSON of :class:`app.state.ReviewState`'s inputs (read
+    only to migrate it: :data:`REVIEW_FILE` is the format)::
 
         {"format": "fingerviz-state", "version": 1, "saved_at": "2026-12-15T10:00:00Z",
          "hand": {"design": {<SphericalFingerParams fields>}, "q": [[4 rad] x 3],
@@ -272,8 +277,80 @@ class StateV1:
         state.restore(ReviewInputs(hand=captured.hand, coupled=captured.coupled))
 
 
-#: The minimal format in use until :mod:`app.review` (issue 11) lands.
+#: The earlier minimal format, read (and migrated) by :data:`REVIEW_FILE`.
 STATE_V1 = StateV1()
+
+
+class ReviewFileFormat:
+    """The state file as a review file (:class:`app.review.ReviewDocument`).
+
+    ``capture`` takes the state's frozen inputs (:meth:`app.state.ReviewState.inputs`: cheap,
+    under its lock); ``encode`` writes their review file (off the lock); ``decode`` reads one
+    (every key checked, :class:`app.review.ReviewFileError` becomes :class:`StateFileError`),
+    or migrates a :class:`StateV1` file (:attr:`app.review.ReviewDocument.messages` says so);
+    ``restore`` makes it the review and starts its history there (a resumed review is where
+    Undo starts, as a freshly opened one).
+    """
+
+    name = "fingerviz-review"
+
+    def capture(self, state: ReviewState) -> Any:
+        return state.inputs()
+
+    def encode(self, captured: Any) -> bytes:
+        from .review import ReviewDocument
+
+        return ReviewDocument.from_inputs(captured).to_json().encode("utf-8")
+
+    def decode(self, data: bytes) -> Any:
+        from .review import ReviewDocument, ReviewFileError
+
+        if len(data) > MAX_STATE_BYTES:
+            raise StateFileError(f"larger than {MAX_STATE_BYTES} bytes: not a fingerviz review")
+        if _is_state_v1(data):
+            return self._migrate(STATE_V1.decode(data))
+        try:
+            return ReviewDocument.from_json(data)
+        except ReviewFileError as error:
+            raise StateFileError(str(error)) from None
+
+    @staticmethod
+    def _migrate(old: StateCapture) -> Any:
+        from .review import ReviewDocument
+
+        hand = old.hand
+        try:
+            document = ReviewDocument(
+                design=hand.design, pose=hand.q, f10=hand.f10, preset=hand.preset,
+                coupled=old.coupled,
+            )  # fmt: skip
+        except ValueError as error:
+            raise StateFileError(
+                f"a state file of the earlier format, not restorable: {error}"
+            ) from None
+        message = (
+            'the state file is of the earlier format ("fingerviz-state" version 1: no grasp '
+            "settings); it was read and migrated, and is saved as a review file from now on"
+        )
+        return replace(document, messages=(message,))
+
+    def restore(self, state: ReviewState, captured: Any) -> None:
+        with state._lock:
+            state.restore(captured.to_inputs(state.inputs()))
+            state.history.reset(state.inputs())
+
+
+def _is_state_v1(data: bytes) -> bool:
+    """Whether ``data`` is a :class:`StateV1` file (its "format" key says so)."""
+    try:
+        document = json.loads(data.decode("utf-8"), parse_constant=_refuse_constant)
+    except (UnicodeDecodeError, json.JSONDecodeError, StateFileError, RecursionError):
+        return False
+    return isinstance(document, dict) and document.get("format") == StateV1.name
+
+
+#: The state file's format: the review file of :mod:`app.review`.
+REVIEW_FILE = ReviewFileFormat()
 
 
 class ReviewStore:
@@ -281,7 +358,7 @@ class ReviewStore:
 
     Args:
         path: the state file.
-        serializer: the format (:data:`STATE_V1`).
+        serializer: the format (:data:`REVIEW_FILE`).
         coalesce_s: how long the writer waits after a change for more before writing (a slider
             drag is written a few times a second, not once per step); :meth:`close` writes at
             once.
@@ -293,7 +370,7 @@ class ReviewStore:
     def __init__(
         self,
         path: Path,
-        serializer: ReviewSerializer = STATE_V1,
+        serializer: ReviewSerializer = REVIEW_FILE,
         *,
         coalesce_s: float = 0.05,
         keep_previous: bool = True,
@@ -437,7 +514,9 @@ class ReviewStore:
 
 __all__ = [
     "MAX_STATE_BYTES",
+    "REVIEW_FILE",
     "STATE_V1",
+    "ReviewFileFormat",
     "ReviewSerializer",
     "ReviewStore",
     "StateFileError",

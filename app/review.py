@@ -19,7 +19,12 @@ The format (version :data:`VERSION`; core units: mm, rad, N)::
                "preset": "neutral"},
       "coupled": {"parameter_set": "table_i", "target_mm": [-8.0, 0.0, 106.0],
                   "solver": "exact", "dphi": 0.01, "compare": false},
-      "grasp": {"version": 1, "settings": {...}}     # optional
+      "grasp": {"version": 1, "settings": {          # optional (written by this fingerviz)
+        "object": {"kind": "sphere", "centre_mm": [0, 0, 70], "sphere_radius_mm": 19.0,
+                   "cylinder_radius_mm": 7.0, "cylinder_half_length_mm": 70.0,
+                   "cylinder_axis": "y", "box_half_extents_mm": [12, 12, 12],
+                   "mesh": null, "mesh_unit": "mm"},
+        "start": "spherical", "f10": 0.2, "mu": 0.5, "steps": 100, "case": "sphere"}}
     }
 
 * ``design``: every field of :class:`kinematics.spherical_finger.SphericalFingerParams` (Table 1
@@ -34,10 +39,24 @@ The format (version :data:`VERSION`; core units: mm, rad, N)::
 * ``coupled``: the coupled finger's parameter set ("table_i", "table_ii"), target within
   300 mm of its base on each axis, solver ("exact", "paper"), the paper's dphi in (0, 0.5]
   rad, and whether both solvers are compared.
-* ``grasp``: optional, the grasp panel's settings with their own version. This checkout has no
-  grasp panel: a file's grasp section is validated as a JSON object, kept in the document (and
-  written again when saved), and not applied; a grasp panel registers a
-  :class:`GraspCodec` (:func:`register_grasp_codec`) to read, validate and apply it.
+* ``grasp``: the Grasp panel's settings (:class:`app.grasp_state.GraspSettings`), with their
+  own layout version (:data:`app.grasp_state.SETTINGS_VERSION`): the object (its ``kind``,
+  sphere, cylinder, box or mesh, and every kind's sizes, so switching kind keeps them, as in
+  the panel), its centre in the palm frame within 300 mm on each axis, sizes in (0, 300] mm,
+  a cylinder's axis x, y or z, the start preset the fingers close from, the stall force f10 in
+  (0, 1000] N, the friction mu in [0, 10], the number of steps in [10, 400], and the grasp case
+  the settings came from ("custom" once changed); the object must be clear of the palm and of
+  every finger at the start preset of this file's hand (the core's check, as the panel's).
+  **An uploaded mesh is stored by content**: ``mesh`` is ``{"name", "vertices": [[x, y, z],
+  ...] (in its ``mesh_unit``), "faces": [[i, j, k], ...]}``, at most
+  :data:`app.grasp_state.MAX_MESH_FACES` triangles (the upload's own limit) and three times as
+  many vertices, closed and oriented (:class:`kinematics.grasp.MeshObject` checks it again), so
+  a saved review closes on the same object anywhere; such a file stays well under
+  :data:`MAX_BYTES` (2,000 triangles: about 0.2 MB). The name is only shown. The section is
+  optional: a file without it leaves the grasp settings in use as they are. The grasp
+  panel's latest closing is a result, not an input: it is not saved (close the hand again).
+  The codec is registered (:func:`register_grasp_codec`) at the end of this module;
+  without one (a test), a file's grasp section is kept as JSON and not applied.
 
 Every key is checked: a missing or unknown key, a wrong type (a bool is not a number), a
 non-finite number (JSON has none, and ``NaN`` / ``Infinity`` tokens are refused), duplicate keys
@@ -66,10 +85,26 @@ from typing import Any
 
 import numpy as np
 
-from kinematics.hand import HandParams
+from kinematics.grasp import GRASP_CASES
+from kinematics.hand import GRASP_NAMES, HandParams
 from kinematics.spherical_finger import SphericalFingerParams
 
 from .coupled_panel import COUPLED_TARGET_RANGE, DPHI_RANGE
+from .grasp_panel import F10_RANGE as GRASP_F10_RANGE
+from .grasp_panel import MU_RANGE, POSITION_RANGE, SIZE_RANGE
+from .grasp_state import (
+    AXES,
+    MAX_MESH_FACES,
+    MESH_UNITS,
+    OBJECT_KINDS,
+    OBJECT_LABELS,
+    SETTINGS_VERSION,
+    STEPS_RANGE,
+    GraspObjectSpec,
+    GraspSettings,
+    MeshData,
+    check_clear,
+)
 from .hand_panel import F10_RANGE
 from .hand_state import GRASP_CHOICES, JOINTS, HandInputs, _pose_tuple
 from .inputs import FIELDS_BY_NAME, translate_core_message
@@ -125,11 +160,14 @@ class GraspCodec:
         version: the version of the settings' dict layout it writes (and the newest it reads).
         to_dict: settings -> a JSON-compatible dict.
         from_dict: (dict, version) -> settings; raises ValueError naming the bad entry.
+        check: (settings, hand) -> None, or ValueError when the file's hand cannot take
+            these settings (None: no check).
     """
 
     version: int
     to_dict: Callable[[Any], dict[str, Any]]
     from_dict: Callable[[dict[str, Any], int], Any]
+    check: Callable[[Any, HandParams], None] | None = None
 
 
 _GRASP_CODEC: GraspCodec | None = None
@@ -241,7 +279,12 @@ class ReviewDocument:
             if not changed
             else f"Table 1 with {', '.join(changed[:4])}" + ("…" if len(changed) > 4 else "")
         )
-        return f"design {design}, {self.preset} pose, f10 = {self.f10:g} N"
+        words = f"design {design}, {self.preset} pose, f10 = {self.f10:g} N"
+        codec = grasp_codec()
+        if self.grasp is not None and codec is not None:
+            settings = codec.from_dict(self.grasp.settings, self.grasp.version)
+            words += f", grasp on a {OBJECT_LABELS[settings.object.kind]}"
+        return words
 
     # -- JSON --------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -508,7 +551,7 @@ class _Reader:
             raise self.fail("hand.f10", f"{f10:g} N must lie in {F10_RANGE.describe('N')}")
         preset = self.choice(raw_hand["preset"], "hand.preset", PRESETS)
         coupled = self.coupled(data["coupled"])
-        grasp = self.grasp(data["grasp"]) if "grasp" in data else None
+        grasp = self.grasp(data["grasp"], hand) if "grasp" in data else None
         return ReviewDocument(
             design=design, pose=_pose_tuple(pose), f10=f10, preset=preset, coupled=coupled,
             grasp=grasp, messages=tuple(self.messages),
@@ -570,7 +613,7 @@ class _Reader:
             compare=compare,
         )  # fmt: skip
 
-    def grasp(self, raw: object) -> GraspSection:
+    def grasp(self, raw: object, hand: HandParams) -> GraspSection:
         values = self.object(raw, "grasp", ("version", "settings"))
         version = values["version"]
         if isinstance(version, bool) or not isinstance(version, int) or version < 1:
@@ -591,10 +634,117 @@ class _Reader:
                 f"(up to {codec.version})"
             )  # fmt: skip
         try:
-            codec.from_dict(settings, version)
+            decoded = codec.from_dict(settings, version)
+        except ReviewFileError:
+            raise
         except (TypeError, ValueError, KeyError) as error:
             raise self.fail("grasp.settings", translate_core_message(str(error))) from None
+        if codec.check is not None:
+            try:
+                codec.check(decoded, hand)
+            except ValueError as error:
+                raise self.fail(
+                    "grasp.settings.object", "the hand of this review cannot close on it: "
+                    f"{translate_core_message(str(error))}"
+                ) from None  # fmt: skip
         return GraspSection.of(version, settings)
+
+    # -- the grasp settings (app.grasp_state.GraspSettings) ----------------------------------
+    def grasp_settings(self, raw: dict[str, Any], version: int) -> GraspSettings:
+        """The grasp section's settings, every key and type checked (module docstring)."""
+        if version != SETTINGS_VERSION:
+            raise self.fail(
+                "grasp.version", f"{version} is not a layout of the grasp settings this "
+                f"fingerviz reads ({SETTINGS_VERSION})"
+            )  # fmt: skip
+        path = "grasp.settings"
+        values = self.object(raw, path, ("object", "start", "f10", "mu", "steps", "case"))
+        spec = self.grasp_object(values["object"], f"{path}.object")
+        start = self.choice(values["start"], f"{path}.start", GRASP_NAMES)
+        f10 = self.in_box(values["f10"], f"{path}.f10", GRASP_F10_RANGE, "N")
+        mu = self.in_box(values["mu"], f"{path}.mu", MU_RANGE, "")
+        steps = values["steps"]
+        low, high = STEPS_RANGE
+        if isinstance(steps, bool) or not isinstance(steps, int) or not low <= steps <= high:
+            raise self.fail(
+                f"{path}.steps", f"must be a whole number in [{low}, {high}]; got {_kind(steps)}"
+            )
+        case = self.choice(values["case"], f"{path}.case", ("custom", *GRASP_CASES))
+        try:
+            return GraspSettings(object=spec, start=start, f10=f10, mu=mu, steps=steps,
+                                 case=case)  # fmt: skip
+        except ValueError as error:
+            raise self.fail(path, translate_core_message(str(error))) from None
+
+    def in_box(self, value: object, path: str, box: Any, unit: str) -> float:
+        number = self.number(value, path)
+        if not box.contains(number):
+            shown = f"{number:g} {unit}".strip()
+            raise self.fail(path, f"{shown} must lie in {box.describe(unit)} ({box.why})")
+        return number
+
+    def grasp_object(self, raw: object, path: str) -> GraspObjectSpec:
+        keys = ("kind", "centre_mm", "sphere_radius_mm", "cylinder_radius_mm",
+                "cylinder_half_length_mm", "cylinder_axis", "box_half_extents_mm", "mesh",
+                "mesh_unit")  # fmt: skip
+        values = self.object(raw, path, keys)
+        kind = self.choice(values["kind"], f"{path}.kind", OBJECT_KINDS)
+        centre = self.numbers(values["centre_mm"], f"{path}.centre_mm", 3)
+        for axis, value in zip("xyz", centre, strict=True):
+            self.in_box(value, f"{path}.centre_mm {axis}", POSITION_RANGE, "mm")
+        sizes = {
+            name: self.in_box(values[name], f"{path}.{name}", SIZE_RANGE, "mm")
+            for name in ("sphere_radius_mm", "cylinder_radius_mm", "cylinder_half_length_mm")
+        }
+        half = self.numbers(values["box_half_extents_mm"], f"{path}.box_half_extents_mm", 3)
+        for axis, value in zip("xyz", half, strict=True):
+            self.in_box(value, f"{path}.box_half_extents_mm {axis}", SIZE_RANGE, "mm")
+        axis_name = self.choice(values["cylinder_axis"], f"{path}.cylinder_axis", tuple(AXES))
+        unit = self.choice(values["mesh_unit"], f"{path}.mesh_unit", tuple(MESH_UNITS))
+        mesh = None if values["mesh"] is None else self.mesh(values["mesh"], f"{path}.mesh")
+        if kind == "mesh" and mesh is None:
+            raise self.fail(f"{path}.mesh", "the object is a mesh, but the file holds none")
+        try:
+            spec = GraspObjectSpec(
+                kind=kind, centre_mm=tuple(centre), cylinder_axis=axis_name,
+                box_half_extents_mm=tuple(half), mesh=mesh, mesh_unit=unit, **sizes,
+            )  # fmt: skip
+            if kind == "mesh":
+                spec.core  # noqa: B018  (the core checks the mesh: closed, oriented)
+        except ValueError as error:
+            where = f"{path}.mesh" if kind == "mesh" else path
+            raise self.fail(where, translate_core_message(str(error))) from None
+        return spec
+
+    def mesh(self, raw: object, path: str) -> MeshData:
+        values = self.object(raw, path, ("name", "vertices", "faces"))
+        name = values["name"]
+        if not isinstance(name, str):
+            raise self.fail(f"{path}.name", f"must be text; got {_kind(name)}")
+        faces = values["faces"]
+        if not isinstance(faces, list) or not 1 <= len(faces) <= MAX_MESH_FACES:
+            raise self.fail(
+                f"{path}.faces", f"must be a list of 1 to {MAX_MESH_FACES} triangles (the "
+                f"upload's limit); got {_kind(faces)}"
+            )  # fmt: skip
+        vertices = values["vertices"]
+        most = 3 * MAX_MESH_FACES
+        if not isinstance(vertices, list) or not 3 <= len(vertices) <= most:
+            raise self.fail(
+                f"{path}.vertices", f"must be a list of 3 to {most} points; got {_kind(vertices)}"
+            )
+        points = [self.numbers(v, f"{path}.vertices[{i}]", 3) for i, v in enumerate(vertices)]
+        triangles = []
+        for i, face in enumerate(faces):
+            if (not isinstance(face, list) or len(face) != 3 or any(
+                    isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(points)
+                    for k in face)):  # fmt: skip
+                raise self.fail(
+                    f"{path}.faces[{i}]", f"must be 3 vertex indices in [0, {len(points) - 1}]"
+                    f"; got {_kind(face)}"
+                )  # fmt: skip
+            triangles.append(face)
+        return MeshData(display_name(name), np.array(points), np.array(triangles))
 
 
 def _kind(value: object) -> str:
@@ -647,6 +797,7 @@ def display_name(name: str, limit: int = 60) -> str:
 
 __all__ = [
     "FORMAT",
+    "GRASP_CODEC",
     "MAX_BYTES",
     "VERSION",
     "GraspCodec",
@@ -659,6 +810,22 @@ __all__ = [
     "read_review_file",
     "register_grasp_codec",
 ]
+
+
+def _grasp_to_dict(settings: GraspSettings) -> dict[str, Any]:
+    data = settings.to_dict()
+    data.pop("version")  # the section carries it
+    return data
+
+
+#: The grasp panel's settings in a review file (module docstring, ``grasp``).
+GRASP_CODEC = GraspCodec(
+    version=SETTINGS_VERSION,
+    to_dict=_grasp_to_dict,
+    from_dict=lambda data, version: _Reader().grasp_settings(data, version),
+    check=lambda settings, hand: check_clear(settings, hand),
+)
+register_grasp_codec(GRASP_CODEC)
 
 
 def apply_review(state: Any, document: ReviewDocument, *, who: str | None = None,

@@ -40,7 +40,7 @@ from .hand_state import (
     compute_hand_view,
     default_hand_inputs,
 )
-from .history import ReviewHistory, current_actor
+from .history import ReviewHistory, acting, current_actor
 from .inputs import CONTACT_LINKS, InputRefused
 
 #: The coupled finger's parameter sets offered in the GUI (label -> params).
@@ -123,21 +123,6 @@ def compute_coupled_view(inputs: CoupledFingerInputs) -> CoupledFingerView:
     return CoupledFingerView(inputs=inputs, exact=exact, paper=paper)
 
 
-#: How many design loads :meth:`ReviewState.undo_design_load` can revert, one after another.
-UNDO_DEPTH = 20
-
-
-@dataclass(eq=False)
-class DesignLoad:
-    """One design load (:meth:`ReviewState.load_design`): the hand before it, the inputs after
-    it (set once the load is done), and what was loaded (words for the person who may undo
-    it)."""
-
-    before: HandView
-    after: HandInputs
-    what: str
-
-
 #: ``listener(state, part)``: ``part`` is "coupled", "hand" or "grasp", the part that changed.
 Listener = Callable[["ReviewState", str], None]
 
@@ -145,12 +130,14 @@ Listener = Callable[["ReviewState", str], None]
 @dataclass(frozen=True)
 class ReviewInputs:
     """A snapshot of everything the reviewers share and can change (what a review file holds,
-    what Undo puts back): the hand's inputs (design, pose, f10, preset) and the coupled
-    finger's. ``grasp`` is the grasp settings where the app holds them (None otherwise)."""
+    what Undo puts back): the hand's inputs (design, pose, f10, preset), the coupled
+    finger's, and the grasp's settings (object, start preset, f10, mu, steps; None: not part
+    of the snapshot, e.g. a review file without them, and :meth:`ReviewState.restore` keeps
+    the settings in use)."""
 
     hand: HandInputs
     coupled: CoupledFingerInputs
-    grasp: object | None = None
+    grasp: GraspSettings | None = None
 
 
 @dataclass
@@ -164,8 +151,6 @@ class ReviewState:
     grasp: GraspView = field(default_factory=GraspView)
     _listeners: list[Listener] = field(default_factory=list, repr=False)
     _lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
-    #: design loads that :meth:`undo_design_load` can revert, the newest last
-    _design_loads: list[DesignLoad] = field(default_factory=list, repr=False)
     #: Who changed what, and Undo (:mod:`app.history`).
     history: ReviewHistory = field(default_factory=ReviewHistory, repr=False)
 
@@ -185,21 +170,30 @@ class ReviewState:
     # -- snapshots: review files and Undo ------------------------------------------------
     def inputs(self) -> ReviewInputs:
         """What the reviewers share now (a frozen snapshot)."""
-        return ReviewInputs(hand=self.hand.inputs, coupled=self.coupled.inputs)
+        return ReviewInputs(
+            hand=self.hand.inputs, coupled=self.coupled.inputs, grasp=self.grasp.settings
+        )
 
     def restore(self, inputs: ReviewInputs) -> None:
         """Put a snapshot back (a loaded review file, Undo): every part that differs is
         recomputed and its listeners told, as one change.
 
+        The grasp settings are put back as they are (their latest closing is dropped, as any
+        change of them drops it); a review file's are checked on reading
+        (:mod:`app.review`).
+
         Raises:
-            TypeError: not a :class:`ReviewInputs`.
+            TypeError: not a :class:`ReviewInputs`, or grasp settings that are not
+                :class:`GraspSettings`.
             ValueError: the hand cannot take the snapshot's design; the state is unchanged.
         """
         if not isinstance(inputs, ReviewInputs):
             raise TypeError(f"inputs must be a ReviewInputs; got {type(inputs).__name__}")
+        if inputs.grasp is not None and not isinstance(inputs.grasp, GraspSettings):
+            raise TypeError(f"grasp must be a GraspSettings; got {type(inputs.grasp).__name__}")
         with self._lock:
             parts = []
-            hand, coupled = self.hand, self.coupled
+            hand, coupled, grasp = self.hand, self.coupled, self.grasp
             if inputs.hand != hand.inputs:
                 data = hand.design_data if inputs.hand.params == hand.inputs.params else None
                 hand = compute_hand_view(inputs.hand, data)
@@ -207,7 +201,10 @@ class ReviewState:
             if inputs.coupled != coupled.inputs:
                 coupled = compute_coupled_view(inputs.coupled)
                 parts.append("coupled")
-            self.hand, self.coupled = hand, coupled
+            if inputs.grasp is not None and inputs.grasp != grasp.settings:
+                grasp = GraspView(settings=inputs.grasp, result=None)
+                parts.append("grasp")
+            self.hand, self.coupled, self.grasp = hand, coupled, grasp
             for part in parts:
                 self._notify(part)
 
@@ -370,62 +367,17 @@ class ReviewState:
 
     # -- design loads as one step that Undo reverts (the design explorer) ----------------
     def load_design(self, design: SphericalFingerParams, what: str) -> HandView:
-        """:meth:`set_design` as one step that :meth:`undo_design_load` reverts; ``what``
-        names it for the person who may undo it ("the sweep's cell c2 = 12 mm, a2 = 47.5 mm").
+        """:meth:`set_design` as one change of the review's history, named by ``what`` in the
+        activity line ("loaded the sweep's cell c2 = 12 mm, a2 = 47.5 mm"): the review's Undo
+        (:meth:`undo`) reverts it exactly (the design, the pose and the preset before it), as
+        it reverts any change. It is attributed to whoever the caller's context names
+        (:func:`app.history.acting`).
 
         Raises:
             ValueError: as :meth:`set_design`; the state is unchanged and nothing is recorded.
         """
-        with self._lock:
-            before = self.hand
-            # recorded first, so that the listeners told of the change see it
-            load = DesignLoad(before, before.inputs, str(what))
-            self._design_loads.append(load)
-            try:
-                view = self.set_design(design)
-            finally:
-                if self.hand is before:  # refused, or the design in use: nothing to undo
-                    self._design_loads.remove(load)
-            load.after = view.inputs
-            del self._design_loads[:-UNDO_DEPTH]
-            return view
-
-    @property
-    def last_design_load(self) -> DesignLoad | None:
-        """The load :meth:`undo_design_load` would revert (None if there is none)."""
-        with self._lock:
-            return self._design_loads[-1] if self._design_loads else None
-
-    def undo_design_load(self) -> DesignLoad:
-        """Revert the last :meth:`load_design`: the design before it again, and the pose as it
-        was before it if nobody moved the hand since (else the pose keeps its offset from home,
-        as :meth:`set_design` does).
-
-        Raises:
-            InputRefused: nothing to undo, or the design was changed since in another way (the
-                load is then forgotten: undoing it would throw that change away).
-        """
-        with self._lock:
-            if not self._design_loads:
-                raise InputRefused("there is no design load to undo")
-            load = self._design_loads.pop()
-            current = self.hand.inputs
-            if current.params is not load.after.params:  # a design change replaces params
-                self._design_loads.clear()
-                raise InputRefused(
-                    f"cannot undo loading {load.what}: the design was changed since (in the "
-                    "Design editor or by another load); nothing was undone"
-                )
-            if current.q == load.after.q and current.preset == load.after.preset:
-                inputs = replace(
-                    current, params=load.before.inputs.params, q=load.before.inputs.q,
-                    preset=load.before.inputs.preset,
-                )  # fmt: skip
-                self.hand = compute_hand_view(inputs, load.before.design_data)
-                self._notify("hand")
-            else:
-                self.set_design(load.before.inputs.design)
-            return load
+        with acting(current_actor().who, "load design", label=f"loaded {what}"):
+            return self.set_design(design)
 
     def solve_target(self, finger: int, target_mm: object) -> FingertipIKResult:
         """Solve finger ``finger``'s (theta2, theta6, theta7) for a fingertip target (palm
@@ -524,7 +476,6 @@ __all__ = [
     "COUPLED_PARAMETER_SET_LABELS",
     "CoupledFingerInputs",
     "CoupledFingerView",
-    "DesignLoad",
     "HandParams",
     "ReviewInputs",
     "ReviewState",
