@@ -294,6 +294,10 @@ class ReviewFileFormat:
 
     name = "fingerviz-review"
 
+    def prepare(self) -> None:
+        """Import :mod:`app.review` (seconds on a cold start: it reads the panels' ranges)."""
+        from . import review  # noqa: F401
+
     def capture(self, state: ReviewState) -> Any:
         return state.inputs()
 
@@ -441,7 +445,11 @@ class ReviewStore:
 
     # -- writing ----------------------------------------------------------------------------
     def attach(self, state: ReviewState) -> None:
-        """Save ``state`` on every accepted change from now on."""
+        """Save ``state`` on every accepted change from now on (the format's modules are
+        imported first, so that the first change is written as fast as the next)."""
+        prepare = getattr(self.serializer, "prepare", None)
+        if prepare is not None:
+            prepare()
         state.subscribe(self._changed)
 
     def save_now(self, state: ReviewState) -> None:

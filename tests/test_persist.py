@@ -13,13 +13,16 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from app.grasp_state import GraspSettings, case_settings, with_object
 from app.persist import (
     MAX_STATE_BYTES,
+    REVIEW_FILE,
     STATE_V1,
     ReviewStore,
     StateFileError,
@@ -50,31 +53,70 @@ def test_atomic_write_replaces_the_file_and_leaves_no_temporary(tmp_path) -> Non
     assert (path.stat().st_mode & 0o777) == 0o600  # the review is the user's own
 
 
+GRASP = with_object(
+    replace(case_settings("cylinder"), start="neutral", mu=0.8, steps=60),
+    cylinder_radius_mm=7.5,
+)
+
+
 def _changed_state() -> ReviewState:
     state = ReviewState()
     state.set_joint("theta2", float(state.hand.inputs.q_array[1, 1]) + 0.1, (1,))
     state.set_f10(2.5)
     state.set_design(redesign(state.hand.inputs.design, l2=45.0))
     state.set_coupled(target_mm=(-62.0, 0.0, 107.0), solver="paper", compare=True)
+    state.set_grasp(GRASP)
     return state
 
 
 def test_the_format_round_trips_every_input() -> None:
     state = _changed_state()
-    data = STATE_V1.encode(STATE_V1.capture(state))
+    data = REVIEW_FILE.encode(REVIEW_FILE.capture(state))
     document = json.loads(data)
-    assert document["format"] == "fingerviz-state" and document["version"] == 1
-    captured = STATE_V1.decode(data)
+    assert document["format"] == "fingerviz-review" and document["version"] == 2
+    captured = REVIEW_FILE.decode(data)
     fresh = ReviewState()
-    STATE_V1.restore(fresh, captured)
+    REVIEW_FILE.restore(fresh, captured)
     assert fresh.hand.inputs == state.hand.inputs
     assert fresh.coupled.inputs == state.coupled.inputs
+    assert fresh.grasp.settings == GRASP and isinstance(fresh.grasp.settings, GraspSettings)
+    assert fresh.grasp.settings.object.cylinder_radius_mm == 7.5
+    assert fresh.inputs() == state.inputs()
     assert fresh.hand.inputs.design.l2 == 45.0 and fresh.hand.inputs.f10 == 2.5
     np.testing.assert_array_equal(fresh.hand.pose.fingertips, state.hand.pose.fingertips)
+    assert not fresh.history.can_undo  # a resumed review starts its history there
+
+
+def test_the_state_file_is_a_review_file() -> None:
+    """What the store writes, Load review and --review read (the same document)."""
+    from app.review import ReviewDocument
+
+    state = _changed_state()
+    data = REVIEW_FILE.encode(REVIEW_FILE.capture(state))
+    document = ReviewDocument.from_json(data)
+    assert document.to_inputs(ReviewState().inputs()) == state.inputs()
+
+
+def test_a_state_file_of_the_earlier_format_is_migrated_with_a_message() -> None:
+    state = _changed_state()
+    old = STATE_V1.encode(STATE_V1.capture(state))
+    assert json.loads(old)["format"] == "fingerviz-state"
+    captured = REVIEW_FILE.decode(old)
+    assert len(captured.messages) == 1 and "earlier format" in captured.messages[0]
+    fresh = ReviewState()
+    REVIEW_FILE.restore(fresh, captured)
+    assert fresh.hand.inputs == state.hand.inputs
+    assert fresh.coupled.inputs == state.coupled.inputs
+    assert fresh.grasp.settings == ReviewState().grasp.settings  # it held none: kept
+    # a broken file of the earlier format is refused, with the earlier reader's reason
+    broken = json.loads(old)
+    broken["hand"]["f10"] = "1"
+    with pytest.raises(StateFileError, match=r"hand\.f10 must be a number"):
+        REVIEW_FILE.decode(json.dumps(broken).encode())
 
 
 def _document() -> dict:
-    return json.loads(STATE_V1.encode(STATE_V1.capture(ReviewState())))
+    return json.loads(REVIEW_FILE.encode(REVIEW_FILE.capture(ReviewState())))
 
 
 def _with(path: tuple, value) -> bytes:
@@ -92,33 +134,36 @@ def _with(path: tuple, value) -> bytes:
 @pytest.mark.parametrize(
     ("data", "words"),
     [
-        (b"", "not JSON"),
+        (b"", "the file is empty"),
         (b"{", "not JSON"),
-        (b"\xff\xfe", "not JSON"),
-        (b"[]", "must be an object"),
-        (_with(("format",), "other"), "format must be"),
-        (_with(("version",), 2), "version 2"),
-        (_with(("hand", "f10"), KeyError), "missing ['f10']"),
-        (_with(("hand", "extra"), 1), "unknown ['extra']"),
-        (_with(("hand", "f10"), "1"), "must be a number"),
-        (_with(("hand", "f10"), True), "must be a number"),
-        (_with(("hand", "f10"), -1.0), "f10 must be a finite force > 0"),
-        (_with(("hand", "q"), [[0.0] * 4] * 2), "3 rows of 4"),
-        (_with(("hand", "preset"), "../../etc"), "not a preset"),
-        (_with(("hand", "design", "l1"), 0.0), "invalid review"),
-        (_with(("hand", "design", "rssr_assembly"), 3), "must be a string"),
-        (_with(("coupled", "solver"), "fast"), "solver must be one of"),
-        (_with(("coupled", "compare"), 1), "true or false"),
-        (_with(("coupled", "target_mm"), [1.0, 2.0]), "3 numbers"),
-        (_document_text := json.dumps(_document()).replace('"f10": 1.0', '"f10": NaN').encode(),
-         "only finite numbers"),
+        (b"\xff\xfe", "not UTF-8"),
+        (b"[]", "not an object"),
+        (_with(("format",), "other"), "its \"format\" is 'other'"),
+        (_with(("version",), 3), "version: 3 is newer"),
+        (_with(("hand", "f10"), KeyError), "hand: missing key(s) 'f10'"),
+        (_with(("hand", "extra"), 1), "hand: unknown key(s) 'extra'"),
+        (_with(("hand", "f10"), "1"), "hand.f10: must be a number"),
+        (_with(("hand", "f10"), True), "hand.f10: must be a number; got true"),
+        (_with(("hand", "f10"), -1.0), "hand.f10: -1 N must lie in (0, 1000]"),
+        (_with(("hand", "pose"), [[0.0] * 4] * 2), "3 lists of 4"),
+        (_with(("hand", "preset"), "../../etc"), "hand.preset: must be one of"),
+        (_with(("design", "l1"), 0.0), "design.l1: 0 mm must lie in"),
+        (_with(("design", "rssr_assembly"), 3), "design.rssr_assembly: must be one of"),
+        (_with(("coupled", "solver"), "fast"), "coupled.solver: must be one of"),
+        (_with(("coupled", "compare"), 1), "coupled.compare: must be true or false"),
+        (_with(("coupled", "target_mm"), [1.0, 2.0]), "a list of 3 numbers"),
+        (_with(("grasp", "settings", "mu"), -0.1), "grasp.settings.mu: -0.1 must lie in"),
+        (_with(("grasp", "settings", "object", "sphere_radius_mm"), 60.0),
+         "grasp.settings.object: the hand of this review cannot close on it"),
+        (json.dumps(_document()).replace('"f10": 1.0', '"f10": NaN').encode(),
+         "NaN is not a number"),
         (json.dumps(_document()).replace('"f10": 1.0', '"f10": 1e999').encode(), "finite"),
         (b" " * (MAX_STATE_BYTES + 1), "larger than"),
     ],
 )  # fmt: skip
 def test_a_broken_or_foreign_file_is_refused_with_the_reason(data: bytes, words: str) -> None:
     with pytest.raises(StateFileError) as refused:
-        STATE_V1.decode(data)
+        REVIEW_FILE.decode(data)
     assert words in str(refused.value)
 
 
@@ -132,8 +177,8 @@ def test_every_accepted_change_is_saved_and_close_writes_the_last(tmp_path) -> N
     for value in values:
         state.set_joint("theta2", float(value), (2,))
     store.close()  # a clean stop, straight after the last change
-    saved = STATE_V1.decode(path.read_bytes())
-    assert saved.hand.q[2][1] == float(values[-1])
+    saved = REVIEW_FILE.decode(path.read_bytes())
+    assert saved.pose[2][1] == float(values[-1])
     assert 1 <= store.writes < len(values)  # a burst is coalesced, the last one kept
 
 
@@ -154,7 +199,7 @@ def test_a_refused_change_writes_nothing(tmp_path) -> None:
 def test_a_new_review_keeps_the_saved_one_as_previous(tmp_path) -> None:
     path = tmp_path / "review.json"
     old = _changed_state()
-    atomic_write(path, STATE_V1.encode(STATE_V1.capture(old)))
+    atomic_write(path, REVIEW_FILE.encode(REVIEW_FILE.capture(old)))
     before = path.read_bytes()
     state = ReviewState()
     store = ReviewStore(path)
@@ -162,7 +207,7 @@ def test_a_new_review_keeps_the_saved_one_as_previous(tmp_path) -> None:
     state.set_f10(3.0)
     store.close()
     assert store.previous_path.read_bytes() == before
-    assert STATE_V1.decode(path.read_bytes()).hand.f10 == 3.0
+    assert REVIEW_FILE.decode(path.read_bytes()).f10 == 3.0
 
 
 def test_one_app_saves_to_a_file(tmp_path) -> None:
@@ -241,9 +286,9 @@ def test_a_process_killed_while_it_writes_never_leaves_a_broken_file(tmp_path) -
         if not path.exists():
             assert not saved, "a change was reported saved but no file exists"
             continue
-        captured = STATE_V1.decode(path.read_bytes())  # never raises: the file is whole
+        captured = REVIEW_FILE.decode(path.read_bytes())  # never raises: the file is whole
         loaded += 1
-        theta2 = captured.hand.q[0][1]
+        theta2 = captured.pose[0][1]
         allowed = unsaved + saved[-1:]
         if not saved and round_ > 0:  # killed before its first write: the last round's file
             allowed.append(theta2)
@@ -288,8 +333,8 @@ def test_resume_restores_the_review_after_a_crash(tmp_path) -> None:
     finally:
         process.send_signal(signal.SIGKILL)
         process.communicate(timeout=20)
-    saved = STATE_V1.decode(state_file.read_bytes())
-    mean = float(np.degrees(np.mean([row[1] for row in saved.hand.q])))
+    saved = REVIEW_FILE.decode(state_file.read_bytes())
+    mean = float(np.degrees(np.mean([row[1] for row in saved.pose])))
     assert mean == pytest.approx(target_deg, abs=1e-9)
 
     process, out = _cli(state_file, "--resume")
@@ -314,7 +359,7 @@ def test_resume_refuses_a_broken_file_and_leaves_it(tmp_path) -> None:
         capture_output=True, text=True, timeout=60, cwd=REPO,
     )  # fmt: skip
     assert result.returncode == 2
-    assert "cannot resume" in result.stderr and "missing" in result.stderr
+    assert "cannot resume" in result.stderr and "not a review file" in result.stderr
     assert state_file.read_text() == '{"format": "something else"}'
 
 
@@ -335,6 +380,6 @@ def test_sigterm_writes_the_last_change(tmp_path) -> None:
         process.send_signal(signal.SIGTERM)
         process.communicate(timeout=20)
     assert process.returncode == 0
-    saved = STATE_V1.decode(state_file.read_bytes())
-    mean = float(np.degrees(np.mean([row[1] for row in saved.hand.q])))
+    saved = REVIEW_FILE.decode(state_file.read_bytes())
+    mean = float(np.degrees(np.mean([row[1] for row in saved.pose])))
     assert mean == pytest.approx(-90.0, abs=1e-9)

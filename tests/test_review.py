@@ -25,17 +25,28 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from app.closing_frames import CSV_COLUMNS, closing_csv, free_closing
+from app.grasp_state import (
+    OBJECT_KINDS,
+    GraspObjectSpec,
+    GraspSettings,
+    MeshData,
+    case_settings,
+    check_clear,
+)
 from app.history import COALESCE_SECONDS, acting
 from app.review import (
     DESIGN_ANGLES,
     DESIGN_NAMES,
+    GRASP_CODEC,
     MAX_BYTES,
     VERSION,
+    GraspSection,
     ReviewDocument,
     ReviewFileError,
     apply_review,
     display_name,
     read_review_file,
+    register_grasp_codec,
 )
 from app.scene_export import FORCE_COLUMNS, forces_csv, map_png, scene_html, sweep_poses
 from app.state import COUPLED_PARAMETER_SETS, CoupledFingerInputs, ReviewState
@@ -106,18 +117,67 @@ def review_documents(draw) -> ReviewDocument:
         dphi=draw(st.floats(1e-4, 0.5)),
         compare=draw(st.booleans()),
     )
+    grasp = draw(grasp_settings(hand))
     return ReviewDocument(
         design=design, pose=tuple(map(tuple, pose)), f10=draw(st.floats(1e-3, 1000.0)),
         preset=draw(st.sampled_from(("custom", "home", "neutral", "cylindrical", "spherical"))),
-        coupled=coupled,
+        coupled=coupled, grasp=GraspSection.of(GRASP_CODEC.version, GRASP_CODEC.to_dict(grasp)),
     )  # fmt: skip
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def _small_mesh(kind: str, size: float) -> MeshData:
+    """A closed mesh as an upload gives it (trimesh-made, processed)."""
+    import trimesh
+
+    if kind == "ball":
+        mesh = trimesh.creation.icosphere(subdivisions=1, radius=size)
+    else:
+        mesh = trimesh.creation.box(extents=(size, 1.4 * size, 0.8 * size))
+    return MeshData(f"{kind}.stl", np.asarray(mesh.vertices), np.asarray(mesh.faces))
+
+
+@st.composite
+def grasp_settings(draw, hand: HandParams) -> GraspSettings:
+    """Random grasp settings the panel would take: any kind (an uploaded mesh too), any sizes
+    of every kind, a centre in front of the palm, any start preset, f10, mu, steps, case; the
+    object clear of the hand where its closing starts (the rule the file must meet)."""
+    size = st.floats(2.0, 25.0)
+    mesh = draw(st.none() | st.builds(_small_mesh, st.sampled_from(("ball", "brick")),
+                                      st.floats(4.0, 15.0)))  # fmt: skip
+    kinds = ("sphere", "cylinder", "box", "mesh") if mesh is not None else OBJECT_KINDS[:3]
+    spec = GraspObjectSpec(
+        kind=draw(st.sampled_from(kinds)),
+        centre_mm=(draw(st.floats(-30.0, 30.0)), draw(st.floats(-30.0, 30.0)),
+                   draw(st.floats(55.0, 120.0))),
+        sphere_radius_mm=draw(size), cylinder_radius_mm=draw(size),
+        cylinder_half_length_mm=draw(st.floats(2.0, 90.0)),
+        cylinder_axis=draw(st.sampled_from(("x", "y", "z"))),
+        box_half_extents_mm=tuple(draw(size) for _ in range(3)), mesh=mesh,
+        mesh_unit=draw(st.sampled_from(("mm", "cm"))) if mesh is not None else "mm",
+    )  # fmt: skip
+    settings = GraspSettings(
+        object=spec, start=draw(st.sampled_from(("neutral", "cylindrical", "spherical"))),
+        f10=draw(st.floats(1e-3, 1000.0)), mu=draw(st.floats(0.0, 10.0)),
+        steps=draw(st.integers(10, 400)),
+        case=draw(st.sampled_from(("custom", "sphere", "cylinder", "ejection"))),
+    )  # fmt: skip
+    try:
+        check_clear(settings, hand)
+    except ValueError:
+        assume(False)
+    return settings
+
+
+@settings(
+    max_examples=25, deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)  # fmt: skip
 @given(document=review_documents())
 def test_save_then_load_gives_the_same_review_state(document: ReviewDocument) -> None:
     """A state saved and loaded into a fresh review state is the state it was: design, every
-    finger's pose, f10, preset, the coupled finger (floats exactly, as JSON writes them)."""
+    finger's pose, f10, preset, the coupled finger, the grasp settings (object, every kind's
+    sizes, an uploaded mesh's vertices and faces, start, f10, mu, steps, case; floats exactly,
+    as JSON writes them)."""
     source = ReviewState()
     apply_review(source, document)
     saved = ReviewDocument.from_inputs(source.inputs()).to_json()
@@ -129,6 +189,12 @@ def test_save_then_load_gives_the_same_review_state(document: ReviewDocument) ->
     assert target.hand.inputs.design == document.design
     assert target.coupled.inputs == document.coupled
     assert target.hand.inputs.preset == document.preset
+    drawn = GRASP_CODEC.from_dict(document.grasp.settings, document.grasp.version)
+    got = target.grasp.settings
+    assert got == drawn and got.to_dict() == drawn.to_dict()
+    if drawn.object.mesh is not None:  # the mesh by content, not by name
+        np.testing.assert_array_equal(got.object.mesh.vertices, drawn.object.mesh.vertices)
+        np.testing.assert_array_equal(got.object.mesh.faces, drawn.object.mesh.faces)
     assert loaded == document
 
 
@@ -249,10 +315,110 @@ def test_an_older_version_is_migrated_with_a_message() -> None:
 def test_a_grasp_section_is_kept_through_a_round_trip_without_a_grasp_panel() -> None:
     data = valid_json()
     data["grasp"] = {"version": 1, "settings": {"object": "sphere", "radius_mm": 19.0}}
-    document = ReviewDocument.from_json(json.dumps(data))
+    register_grasp_codec(None)
+    try:
+        document = ReviewDocument.from_json(json.dumps(data))
+        again = json.loads(document.to_json())
+    finally:
+        register_grasp_codec(GRASP_CODEC)
     assert any("grasp panel" in m for m in document.messages)
-    again = json.loads(document.to_json())
     assert again["grasp"] == data["grasp"]
+    with pytest.raises(ReviewFileError, match=r"grasp\.settings: missing key"):
+        ReviewDocument.from_json(json.dumps(data))  # with the grasp panel: refused
+
+
+def test_the_file_holds_the_grasp_settings_in_use() -> None:
+    state = ReviewState()
+    state.apply_grasp_case("ejection")
+    data = valid_json(state)
+    settings = data["grasp"]["settings"]
+    case = case_settings("ejection")
+    assert data["grasp"]["version"] == 1 and settings["case"] == "ejection"
+    assert settings["object"]["kind"] == case.object.kind
+    assert settings["object"]["centre_mm"] == list(case.object.centre_mm)
+    assert (settings["start"], settings["f10"], settings["mu"], settings["steps"]) == (
+        case.start,
+        case.f10,
+        case.mu,
+        case.steps,
+    )
+
+
+def _mesh_json(faces: int = 80) -> dict:
+    mesh = _small_mesh("ball", 8.0)
+    data = valid_json()
+    data["grasp"]["settings"]["object"].update(
+        kind="mesh", mesh={"name": "../../ball.stl", "vertices": mesh.vertices.tolist(),
+                           "faces": mesh.faces.tolist()},
+    )  # fmt: skip
+    return data
+
+
+def test_an_uploaded_mesh_is_stored_by_content_and_its_name_only_shown() -> None:
+    data = _mesh_json()
+    document = ReviewDocument.from_json(json.dumps(data))
+    settings = document.to_inputs(ReviewState().inputs()).grasp
+    assert settings.object.kind == "mesh" and settings.object.mesh.name == "ball.stl"
+    np.testing.assert_array_equal(settings.object.mesh.faces, _small_mesh("ball", 8.0).faces)
+
+
+def _grasp_edit(path: tuple, value):
+    def edit(data: dict) -> None:
+        target = data["grasp"]["settings"]
+        for key in path[:-1]:
+            target = target[key]
+        if value is KeyError:
+            del target[path[-1]]
+        else:
+            target[path[-1]] = value
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (_grasp_edit(("f10",), 0.0), "grasp.settings.f10: 0 N must lie in (0, 1000]"),
+        (_grasp_edit(("mu",), 11.0), "grasp.settings.mu: 11 must lie in [0, 10]"),
+        (_grasp_edit(("steps",), 5), "grasp.settings.steps: must be a whole number in [10, 400]"),
+        (_grasp_edit(("steps",), 50.5), "grasp.settings.steps: must be a whole number"),
+        (_grasp_edit(("start",), "fist"), "grasp.settings.start: must be one of"),
+        (_grasp_edit(("case",), "mug"), "grasp.settings.case: must be one of"),
+        (_grasp_edit(("object", "kind"), "cone"), "grasp.settings.object.kind: must be one of"),
+        (_grasp_edit(("object", "sphere_radius_mm"), True), "sphere_radius_mm: must be a number"),
+        (_grasp_edit(("object", "sphere_radius_mm"), -1.0), "sphere_radius_mm: -1 mm must lie"),
+        (_grasp_edit(("object", "centre_mm"), [0.0, 0.0, 400.0]), "centre_mm z: 400 mm must"),
+        (_grasp_edit(("object", "cylinder_axis"), "w"), "cylinder_axis: must be one of x, y, z"),
+        (_grasp_edit(("object", "mesh_unit"), "ft"), "mesh_unit: must be one of"),
+        (_grasp_edit(("object", "kind"), "mesh"), "the object is a mesh, but the file holds none"),
+        (_grasp_edit(("object", "colour"), "red"), "grasp.settings.object: unknown key(s)"),
+        (_grasp_edit(("object", "sphere_radius_mm"), 60.0),
+         "grasp.settings.object: the hand of this review cannot close on it: the object "
+         "intersects"),
+        (_grasp_edit(("f10",), KeyError), "grasp.settings: missing key(s) 'f10'"),
+        (lambda d: d["grasp"].update(version=2), "grasp.version: 2 is newer"),
+    ],
+)  # fmt: skip
+def test_a_bad_grasp_section_is_refused_naming_the_key_and_the_rule(edit, words) -> None:
+    data = valid_json()
+    edit(data)
+    assert words in _refusal(data)
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (lambda m: m["faces"].append([0, 1, 999]), "mesh.faces[80]: must be 3 vertex indices"),
+        (lambda m: m["faces"].pop(), "mesh: MeshObject: the mesh is not watertight"),  # a hole
+        (lambda m: m["vertices"].__setitem__(0, [0.0, "x", 0.0]), "mesh.vertices[0][1]: must"),
+        (lambda m: m.update(faces=[[0, 1, 2]] * 2001), "mesh.faces: must be a list of 1 to 2000"),
+        (lambda m: m.update(name=7), "mesh.name: must be text"),
+    ],
+)
+def test_a_bad_mesh_is_refused(edit, words) -> None:
+    data = _mesh_json()
+    edit(data["grasp"]["settings"]["object"]["mesh"])
+    assert words in _refusal(data)
 
 
 def test_an_upload_name_is_only_shown() -> None:
