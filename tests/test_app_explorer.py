@@ -373,10 +373,15 @@ def test_suggest_a_fix_names_the_changes_and_applies_on_confirmation(page) -> No
     assert app.state.hand.inputs.design == expected.params
     assert_colours_follow_the_core(app)
     assert all(c == COLOUR_PUSHES for c in app.hand_scene.colours[0])
-    # One step that Undo reverts.
-    click(explorer.undo)
+    # One change of the review, named in the activity line, that the review's Undo reverts.
+    line = page.activity.line.content
+    assert "loaded the suggested fix (" in line
+    assert all(f"{name} = " in line for name in expected.changes), line
+    click(page.activity.undo)
     assert app.state.hand.inputs.design == P
     assert app.hand_scene.colours[0][2] == COLOUR_PULLS
+    assert "undid client" in page.activity.line.content
+    assert "(loaded the suggested fix" in page.activity.line.content
 
 
 def test_suggest_refuses_unknown_fields_and_a_bad_target(page) -> None:
@@ -394,34 +399,47 @@ def test_suggest_refuses_unknown_fields_and_a_bad_target(page) -> None:
     assert explorer.suggestion is None and not explorer.suggestions.busy()
 
 
-def test_undo_reverts_a_load_exactly_and_refuses_after_another_change(page) -> None:
+def test_a_load_is_one_change_the_reviews_undo_reverts_exactly(page) -> None:
+    """A design load is one step of the review's one history: the activity line names it,
+    Undo puts the hand back exactly as it was (the pose too, not re-derived); after a load and
+    an edit, Undo reverts the edit first, then the load."""
     app = page.app
     explorer = explorer_of(page)
     click(page.hand_panel.grasp, "cylindrical")
     page.hand_panel.sliders["theta6"].value = 150.0
     before = app.state.hand.inputs
-    assert explorer.undo.disabled
+    changes = len(app.state.history.changes)
     set_sweep(explorer, "home_margin", x=("8", "16", "3"), y=("30", "50", "3"))
     click(explorer.run)
     explorer.wait_idle()
     pick(explorer, 2, 0)
     click(explorer.cell_actions, "Load chosen cell")
-    assert app.state.hand.inputs.design == cell_design("c2", 8.0, "a2", 50.0)
-    assert not explorer.undo.disabled and "c2 = 8 mm" in explorer.undo.hint
-    click(explorer.undo)
+    loaded = cell_design("c2", 8.0, "a2", 50.0)
+    assert app.state.hand.inputs.design == loaded
+    assert len(app.state.history.changes) == changes + 1  # one step
+    line = page.activity.line.content
+    assert "loaded the sweep's cell c2 = 8 mm, a2 = 50 mm" in line, line
+    assert not hasattr(explorer, "undo")  # one Undo: the review's
+    click(page.activity.undo)
     after = app.state.hand.inputs
     assert after.design == before.design and after.params == before.params
     assert after.q == before.q and after.preset == before.preset  # exactly, not re-derived
-    assert explorer.undo.disabled
-    # A load followed by an edit in the Design editor: undoing the load would lose the edit.
+    assert "undid client" in page.activity.line.content
+    assert "(loaded the sweep's cell c2 = 8 mm, a2 = 50 mm)" in page.activity.line.content
+    # A load followed by an edit in the Design editor: the edit is undone first, then the load.
     pick(explorer, 0, 0)
     click(explorer.cell_actions, "Load chosen cell")
+    first_cell = cell_design("c2", 8.0, "a2", 30.0)
+    assert app.state.hand.inputs.design == first_cell
+    with_load = app.state.hand.inputs
     type_text(page.hand_panel.design.boxes["b2"], "57")
     press_enter(page.hand_panel.design.forms["Table 1"])
-    edited = app.state.hand
-    click(explorer.undo)
-    assert app.state.hand is edited
-    assert "the design was changed since" in page.messages[-1][1]
+    assert app.state.hand.inputs.design.b2 == 57.0
+    click(page.activity.undo)
+    assert app.state.hand.inputs == with_load
+    click(page.activity.undo)
+    after = app.state.hand.inputs
+    assert after.params == before.params and after.q == before.q
     explorer.wait_idle()  # its ghost is redrawn before the page closes
 
 
@@ -445,7 +463,9 @@ def test_the_sweep_is_per_person_and_loading_is_shared(running_app) -> None:
         other.wait_idle()
         rho = distal_ratio(design).rho  # the other page's verdict follows the new design
         assert f"rho = {rho:.4g}" in other.verdict.content and rho != distal_ratio(P).rho
-        assert not other.undo.disabled  # the undo is the review's
+        # the load is the review's: every page's activity line names it, with its Undo
+        assert "loaded the sweep's cell c2 = 8 mm" in second.activity.line.content
+        assert not second.activity.undo.disabled
 
 
 def test_a_suggestion_can_be_cancelled(page) -> None:
