@@ -5,8 +5,12 @@ The physics is :mod:`kinematics.grasp`'s quasi-static closing (``close_finger``,
 (:class:`ClosingFrames`), draws its object (:func:`object_mesh`, trimesh) and writes its
 per-step forces (:func:`closing_csv`).
 
-Two closings are offered where the app has no grasp panel of its own:
+The closings it lays out:
 
+* :func:`grasp_closing`: the closing the Grasp panel ran (:class:`app.grasp_state.GraspResult`,
+  the shared result in the review state): its object, its frames, each link coloured by its
+  contact state as the panel colours it (:data:`app.colours.GRASP_STATE_COLOURS`: pushing,
+  touching, ejected, free); what the review's "Closing" exports send.
 * :func:`free_closing`: each finger closes from the current pose with nothing to touch
   (``close_finger(None, ...)``): theta1 turns first, with no actuator force (it has no
   spring), up to its stop; then the actuator flexes theta6 and theta7 against their springs and
@@ -38,8 +42,10 @@ from kinematics.grasp import (
     close_finger,
 )
 from kinematics.hand import HandParams
+from kinematics.spherical_finger import actuator_length
 
-from .colours import COLOUR_PUSHES, COLOUR_STRUCTURE, RGB
+from .colours import COLOUR_PUSHES, COLOUR_STRUCTURE, RGB, grasp_state_colour
+from .grasp_state import GraspResult
 
 #: The object of a closing, drawn translucent.
 COLOUR_OBJECT = (230, 200, 120)
@@ -54,8 +60,11 @@ class ClosingFrames:
         forces: ``(T, 3, 4)`` N, each link's contact force (0 off contact).
         in_contact: ``(T, 3, 4)`` bool.   contact_points, contact_normals: ``(T, 3, 4, 3)``.
         obj: the object (None for the free closing).   title: what it is, in a few words.
-        closings: the three fingers' :class:`kinematics.grasp.Closing` (for the CSV).
+        closings: the three fingers' :class:`kinematics.grasp.Closing` (for the CSV; None
+            for a finger that did not close: it stays at its start).
         summary: how it ended, one sentence.
+        states: ``(T, 3, 4)`` str, each link's state at each frame
+            (:data:`app.grasp_state.LINK_STATES`), or None: touching or not only.
     """
 
     postures: np.ndarray
@@ -67,16 +76,20 @@ class ClosingFrames:
     contact_normals: np.ndarray
     obj: object | None
     title: str
-    closings: tuple[Closing, ...]
+    closings: tuple[Closing | None, ...]
     summary: str = ""
+    states: np.ndarray | None = None
 
     @property
     def count(self) -> int:
         return int(self.postures.shape[0])
 
     def colours(self, frame: int) -> list[list[RGB]]:
-        """Per finger, per link f1..f4: green where the link touches the object, the
-        structure's colour elsewhere."""
+        """Per finger, per link f1..f4: with ``states``, the colour of each link's state (the
+        Grasp panel's legend); else green where the link touches the object, the structure's
+        colour elsewhere."""
+        if self.states is not None:
+            return [[grasp_state_colour(s) for s in self.states[frame, f]] for f in range(3)]
         touching = self.in_contact[frame]
         return [
             [COLOUR_PUSHES if bool(touching[f, k]) else COLOUR_STRUCTURE for k in range(4)]
@@ -102,6 +115,36 @@ def _frames(closings: list[Closing], obj: object | None, title: str, summary: st
         forces=stack("forces"), in_contact=stack("in_contact").astype(bool),
         contact_points=stack("contact_points"), contact_normals=stack("contact_normals"),
         obj=obj, title=title, closings=tuple(closings), summary=summary,
+    )  # fmt: skip
+
+
+def grasp_closing(result: GraspResult) -> ClosingFrames:
+    """The Grasp panel's closing ``result`` (the hand, or one finger: the others stay at the
+    start preset), frame by frame as the panel plays it, with its object and its verdict."""
+    frames = result.frames
+    d0 = np.zeros(frames.actuator_force.shape)
+    for i, closing in enumerate(result.closings):
+        if closing is not None:
+            d0[:, i] = np.asarray(closing.d0)[frames.rows[:, i]]
+        else:
+            d0[:, i] = float(actuator_length(frames.postures[0, i], result.params.finger))
+    if result.grasp is not None:
+        grasp = result.grasp
+        verdict = "held" if grasp.held else "not held"
+        summary = f"{verdict}: Ferrari-Canny epsilon {grasp.epsilon:.3g} (mu {grasp.mu:g})"
+    else:
+        i = result.fingers[0]
+        closing = result.closings[i]
+        assert closing is not None
+        summary = f"finger {i + 1} ended by {closing.stop.replace('_', ' ')}"
+    settings = result.settings
+    title = f"{result.title()} from the {settings.start} preset, f10 = {settings.f10:g} N"
+    return ClosingFrames(
+        postures=frames.postures, d0=d0, actuator_force=frames.actuator_force,
+        forces=frames.forces, in_contact=frames.in_contact,
+        contact_points=frames.contact_points, contact_normals=frames.contact_normals,
+        obj=settings.object.core, title=title, closings=tuple(result.closings),
+        summary=summary, states=frames.states,
     )  # fmt: skip
 
 
@@ -179,14 +222,17 @@ CSV_COLUMNS = (
 )  # fmt: skip
 
 
-def closing_csv(closings: tuple[Closing, ...] | list[Closing]) -> str:
+def closing_csv(closings: tuple[Closing | None, ...] | list[Closing | None]) -> str:
     """The per-step table of a closing: one row per finger and step (row 0 the start, the
     last the final state), joints in degrees, d0 mm, the actuator force F and each link's
-    contact force in N (0 off contact), and whether each link touches."""
+    contact force in N (0 off contact), and whether each link touches; a finger that did not
+    close (None) has no rows."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
     for finger, closing in enumerate(closings):
+        if closing is None:
+            continue
         for step in range(len(closing.q)):
             writer.writerow([
                 step, finger + 1,
@@ -205,5 +251,6 @@ __all__ = [
     "case_closing",
     "closing_csv",
     "free_closing",
+    "grasp_closing",
     "object_mesh",
 ]

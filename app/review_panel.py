@@ -17,9 +17,13 @@
   Cancel; a new export request cancels the one running (the latest wins); they never hold the
   review state's lock, and the file is sent to this person only.
 
-The closing exported is the free closing of the hand from the current pose
-(:func:`app.closing_frames.free_closing`: this checkout has no grasp panel; a grasp panel can
-hand its own closing to :meth:`ReviewPanel.set_closing_source`).
+The closing exported ("Closing" HTML and CSV) is the one the Grasp panel ran: the shared result
+in the review state (:attr:`app.state.ReviewState.grasp`, the latest closing of the grasp
+settings in use, for the hand in use; :func:`app.closing_frames.grasp_closing`), its links
+coloured as the panel colours them, its per-step forces in the CSV. Before anyone has closed
+the hand (or after the settings or the design changed), there is no such closing: the export
+sends the free closing of the hand from the current pose instead
+(:func:`app.closing_frames.free_closing`) and says so.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from typing import TYPE_CHECKING
 
 import viser
 
-from .closing_frames import ClosingFrames, closing_csv, free_closing
+from .closing_frames import ClosingFrames, closing_csv, free_closing, grasp_closing
 from .errors import guarded
 from .history import Event, acting
 from .inputs import InputRefused
@@ -325,9 +329,15 @@ class ReviewPanel:
         self._closing_source = source
 
     def closing(self) -> ClosingFrames:
+        """The closing to export: the Grasp panel's (shared) for the hand in use, else the
+        free closing from the current pose (its title says which)."""
         if self._closing_source is not None:
             return self._closing_source()
-        view = self.session.app.state.hand
+        state = self.session.app.state
+        view = state.hand
+        result = state.grasp.result_for(view.inputs.params)
+        if result is not None:
+            return grasp_closing(result)
         try:
             return free_closing(view.inputs.params, view.inputs.q_array, view.inputs.f10)
         except ValueError as error:
@@ -371,7 +381,7 @@ class ReviewPanel:
                 return closing_html(view, frames, toggles, camera, progress=progress,
                                     cancelled=cancelled)  # fmt: skip
 
-            self.run_export("closing", "html", work)
+            self.run_export("closing", "html", work, note=self._closing_note())
 
     def _on_export_data(self) -> None:
         kind = self.export_data.value
@@ -386,7 +396,7 @@ class ReviewPanel:
                 progress(0.0, "computing the closing …")
                 return closing_csv(self.closing().closings)
 
-            self.run_export("closing-steps", "csv", work)
+            self.run_export("closing-steps", "csv", work, note=self._closing_note())
         else:
             picture = session.hand_panel._shown_picture
             if picture is None:
@@ -401,9 +411,22 @@ class ReviewPanel:
     def _send(self, filename: str, content: bytes) -> None:
         self.session.client.send_file_download(filename, content, save_immediately=True)
 
-    def run_export(self, kind: str, extension: str, work) -> threading.Thread:
+    def _closing_note(self) -> str:
+        """What the Closing exports say about the closing they send."""
+        state = self.session.app.state
+        if self._closing_source is None and state.grasp.result_for(
+            state.hand.inputs.params
+        ) is None:  # fmt: skip
+            return (
+                " It is the free closing from the current pose: no closing of the grasp "
+                "settings in use has been run (Grasp tab, Close the hand)."
+            )
+        return " It is the closing of the Grasp tab."
+
+    def run_export(self, kind: str, extension: str, work, note: str = "") -> threading.Thread:
         """Run ``work(progress, cancelled) -> str | bytes`` on a worker thread (the latest
-        request cancels the one running), then send its result as a download."""
+        request cancels the one running), then send its result as a download (the message
+        says so, followed by ``note``)."""
         with self._job_lock:
             self._cancel.set()  # the running export, if any, stops at its next frame
             cancel = threading.Event()
@@ -428,7 +451,7 @@ class ReviewPanel:
                     content = result.encode("utf-8") if isinstance(result, str) else result
                     filename = review_filename(kind, extension)
                     self._send(filename, content)
-                    message = f"Sent: {filename} ({len(content) / 1024:,.0f} kB)."
+                    message = f"Sent: {filename} ({len(content) / 1024:,.0f} kB).{note}"
                 except ExportCancelled:
                     message = "Export cancelled." if cancel is self._cancel else ""
                 except InputRefused as error:

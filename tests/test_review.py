@@ -729,3 +729,65 @@ def test_the_exported_scene_holds_the_hand_in_the_persons_toggles() -> None:
     page = scene_html(state.hand, None, {"show_transmission": False}, None)
     assert page.count("<title>") == 1 and "fingerviz review: the scene" in page
     assert "__VISER_EMBED_DATA__" in page and len(page) > 500_000
+
+
+# -- the Grasp panel's closing in the exports -------------------------------------------------
+
+
+def _close_finger_on(page, case: str, finger: int):
+    """Choose a documented case and close one finger in the Grasp tab, as the person does."""
+    panel = page.grasp_panel
+    click(panel.cases, case)
+    click(panel.close_finger, str(finger + 1))
+    assert page.app.grasps.wait_idle(120.0)
+    panel.stop_playing()
+    result = page.app.state.grasp.result
+    assert result is not None and result.fingers == (finger,)
+    return result
+
+
+def test_the_closing_exports_send_the_closing_the_grasp_panel_ran(page) -> None:
+    """After "Close finger 1" on the ejection case, the Closing CSV is that closing, step by
+    step (compared with the core's close_finger run here), and the Closing HTML plays it with
+    the panel's colours (the intermediate phalanx ejected at the end)."""
+    from app.colours import COLOUR_PULLS, grasp_state_colour
+    from kinematics.grasp import GRASP_CASES
+
+    sent = downloads(page)
+    panel = page.review_panel
+    _close_finger_on(page, "ejection", 0)
+    case = GRASP_CASES["ejection"]
+    core = close_finger(case.obj, 0, HAND, f10=case.f10, start=case.start)
+    click(panel.export_data, "Closing CSV")
+    panel._job.join(60)
+    ((name, content),) = sent
+    assert name.endswith(".csv") and "closing of the Grasp tab" in panel.export_message.content
+    rows = list(csv_rows(content.decode()))[1:]
+    assert {r[1] for r in rows} == {"1"}  # fingers 2 and 3 did not close
+    assert len(rows) == len(core.q)
+    forces = np.array([[float(v) for v in r[8:12]] for r in rows])
+    np.testing.assert_allclose(forces, core.forces, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose([float(r[7]) for r in rows], core.actuator_force, rtol=1e-5,
+                               atol=1e-9)  # fmt: skip
+    frames = panel.closing()
+    assert frames.count == len(core.q)
+    assert frames.title.startswith("finger 1 closed on the cylinder")
+    final = frames.colours(frames.count - 1)
+    assert final[0][2] == COLOUR_PULLS  # ejected, as the panel shows it
+    assert final[1] == [grasp_state_colour("free")] * 4  # finger 2 did not close
+    sent.clear()
+    click(panel.export_html, "Closing")
+    panel._job.join(120)
+    ((name, content),) = sent
+    assert name.endswith(".html") and b"__VISER_EMBED_DATA__" in content
+    assert b"fingerviz review: finger 1 closed on the cylinder" in content
+
+
+def test_without_a_closing_the_exports_send_the_free_closing_and_say_so(page) -> None:
+    sent = downloads(page)
+    panel = page.review_panel
+    click(panel.export_data, "Closing CSV")
+    panel._job.join(60)
+    assert len(sent) == 1 and "free closing" in panel.export_message.content
+    rows = list(csv_rows(sent[0][1].decode()))[1:]
+    assert {r[1] for r in rows} == {"1", "2", "3"}
