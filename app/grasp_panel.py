@@ -272,6 +272,8 @@ class GraspPanel:
         self._gizmo_refusal: str | None = None
         self._shown: dict[str, str] = {}  # what each box last showed of the state
         self._hand_hidden = False
+        #: while this person tours (:meth:`suspend`): whether their playback was playing
+        self._suspended: bool | None = None
         view = self.state.grasp
         settings = view.settings
         tell = session.tell
@@ -491,12 +493,51 @@ class GraspPanel:
         self.show(self.state.grasp, force=True)
 
     def _on_gizmo_box(self) -> None:
-        self.gizmo.visible = bool(self.gizmo_box.value)
+        self.gizmo.visible = bool(self.gizmo_box.value) and not self.suspended
 
     def _on_object_box(self) -> None:
         """Hide or show the shared object in this person's scene (a client-scoped frame of
         its name shadows it)."""
-        self.session._shadow("/grasp/object", bool(self.object_box.value), default=True)
+        shown = bool(self.object_box.value) and not self.suspended
+        self.session._shadow("/grasp/object", shown, default=True)
+
+    # -- the tour sets the grasp aside for this person, and puts it back ------------------
+    @property
+    def suspended(self) -> bool:
+        return self._suspended is not None
+
+    def suspend(self) -> None:
+        """This person starts the tour (:mod:`app.tour`): their playback pauses where it is,
+        its hand, the shared object and the gizmo leave their scene, the posed hand's fingers
+        are no longer shadowed (the tour hides the shared hand its own way). The settings,
+        the result and the frame are kept for :meth:`resume`."""
+        with self._draw:
+            if self.suspended:
+                return
+            was_playing = self.playing
+            self.stop_playing()
+            self._suspended = was_playing
+            with self.session.client.atomic():
+                self.on_toggle()
+                self._on_object_box()
+                self._on_gizmo_box()
+
+    def resume(self) -> None:
+        """The tour ended: this person's grasp as it was (the playback at its frame, playing
+        again if it was, the object and the gizmo as their boxes say), and the latest shared
+        result if it changed meanwhile."""
+        with self._draw:
+            if not self.suspended:
+                return
+            was_playing, self._suspended = self._suspended, None
+            with self.session.client.atomic():
+                self.on_toggle()
+                self._on_object_box()
+                self._on_gizmo_box()
+                if self.result is not None:
+                    self.show_frame(self.frame)
+            if was_playing:
+                self.start_playing()
 
     def _on_drag(self, event: viser.TransformControlsEvent) -> None:
         """Dragging moves the shared object; a place the core refuses is not taken (the gizmo
@@ -666,8 +707,9 @@ class GraspPanel:
             self.show_frame(frame)
 
     def on_toggle(self) -> None:
-        """Follow this person's display toggles and their "Show the closing" box."""
-        shown = self.show_closing and self.result is not None
+        """Follow this person's display toggles and their "Show the closing" box (nothing of
+        the grasp shows while they tour: :meth:`suspend`)."""
+        shown = self.show_closing and self.result is not None and not self.suspended
         if self.nodes is not None:
             self.nodes.set_visible(shown)
             self.nodes.set_transmission_visible(bool(self.session.toggles["show_transmission"]))
@@ -749,6 +791,9 @@ class GraspPanel:
         with self._draw:
             result = self.result
             if result is None or result.frames.count < 2:
+                return
+            if self.suspended:  # touring: it plays when the tour ends
+                self._suspended = True
                 return
             if self.frame >= result.frames.count - 1:
                 self.show_frame(0)

@@ -101,8 +101,9 @@ class ActivityBar:
         self.undo = gui.add_button(
             "Undo last change",
             disabled=not history.can_undo,
-            hint="revert the last change to the shared review (pose, design, f10, coupled "
-            "finger, a loaded review), whoever made it; view options are not undone",
+            hint="revert the last change to the shared review (pose, design, a design "
+            "loaded by the explorer, f10, coupled finger, grasp settings, a loaded review), "
+            "whoever made it; view options are not undone",
         )
         on_undo = guarded("Undo", session.tell, who=session.who)(self._on_undo)
         self.undo.on_click(lambda _e: on_undo())
@@ -184,7 +185,8 @@ class ReviewPanel:
             self.save = gui.add_button(
                 "Save review (JSON)",
                 hint="download the shared review: design, every finger's pose, f10, the "
-                "coupled finger's target and solver",
+                "coupled finger's target and solver, the grasp's object (an uploaded mesh "
+                "too) and closing settings",
             )
             self.load = gui.add_upload_button(
                 f"Load review (JSON, at most {MAX_BYTES // 1024} kB)",

@@ -27,10 +27,14 @@ only* and shows a few sentences whose numbers are computed from the design in us
 How the scene is set for one person: the tour draws its own hand (a
 :class:`app.hand_scene.HandScene` on the person's ``client.scene``, under ``/tour/hand``) and
 hides the shared hand and coupled finger for that person with client-scoped frames that
-shadow them (:meth:`app.session.Session.hide_shared`, the mechanism of the display toggles).
+shadow them (:meth:`app.session.Session.hide_shared`, the mechanism of the display toggles);
+the person's Grasp panel is set aside too (:meth:`app.grasp_panel.GraspPanel.suspend`: their
+playback pauses at its frame, its hand, the shared object and the object's gizmo leave their
+scene).
 :meth:`TourStep.scene` documents, for each step, which of these nodes are visible; the tests
 check them on the person's scene and that nobody else's scene changes. Leaving the tour removes
-``/tour``, puts the person's display toggles back and returns their camera to where it was.
+``/tour``, puts the person's display toggles back, their Grasp panel's playback (at its frame,
+playing if it was, the object as their box says) and returns their camera to where it was.
 Animations are computed once per design (cached, shared by everyone touring) on the tour's
 worker thread, and played by it at :data:`FPS` until the step changes.
 """
@@ -456,6 +460,7 @@ class TourPanel:
                             tuple(camera.up_direction), float(camera.fov))  # fmt: skip
         except AssertionError:  # no camera reported yet
             self._camera = None
+        session.grasp_panel.suspend()  # its playback pauses, its object leaves the scene
         session.hide_shared(SHARED_HIDDEN)
         self.root = self.scene.add_frame("/tour", show_axes=False)
         self.hand = HandScene(SceneOwner(self.scene), view, root="/tour/hand")
@@ -478,6 +483,7 @@ class TourPanel:
                 self.hand = None
                 self.step_index = None
                 session.show_shared()
+                session.grasp_panel.resume()
                 if self._camera is not None:
                     position, look_at, up, fov = self._camera
                     target = session.client.camera

@@ -272,3 +272,45 @@ def test_the_tour_follows_a_new_design(page) -> None:
     assert hand._params.finger.l1 == 66.0
     page.tour.end()
     assert HandParams().finger.l1 == 61.0
+
+
+def test_the_tour_sets_the_grasp_playback_aside_and_leaving_puts_it_back(page) -> None:
+    """A person playing a closing in the Grasp tab starts the tour: the playback pauses at
+    its frame, its hand, the shared object and the gizmo leave their scene (and the tour's
+    own hand is the only one); leaving puts the playback back at that frame, playing again,
+    the posed hand's fingers shadowed again, the object shown."""
+    from tests.test_app_hand import click
+
+    panel = page.grasp_panel
+    click(panel.cases, "ejection")
+    click(panel.close_finger, "1")
+    assert page.app.grasps.wait_idle(120.0)
+    panel.stop_playing()
+    result = page.app.state.grasp.result
+    assert result is not None and result.frames.count > 6
+    click(panel.gizmo_box, True)  # the person moves the object with a gizmo
+    panel.show_frame(2)
+    panel.start_playing()
+    time.sleep(0.25)
+    assert panel.playing
+    fingers = [f"/hand/finger_{i}" for i in (1, 2, 3)]
+    assert all(not page._shadows[name].visible for name in fingers)  # one hand on screen
+    page.tour.go(0)
+    assert not panel.playing
+    paused = panel.frame
+    assert not panel.nodes.root.visible and not panel.gizmo.visible
+    assert not page._shadows["/grasp/object"].visible  # the shared object left the scene
+    assert not any(name in page._shadows for name in fingers)
+    page.tour.go(5)  # the closing step plays its own hand and object
+    time.sleep(0.5)
+    assert panel.frame == paused and not panel.playing and not panel.nodes.root.visible
+    page.tour.end()
+    assert panel.nodes.root.visible and panel.gizmo.visible
+    assert "/grasp/object" not in page._shadows  # shown again, as its box says
+    assert all(not page._shadows[name].visible for name in fingers)
+    assert panel.playing and panel.frame >= paused
+    deadline = time.monotonic() + 5
+    while panel.frame == paused and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert panel.frame > paused  # it plays on from where it paused
+    panel.stop_playing()
