@@ -17,7 +17,8 @@ The closings it lays out:
   stalls at f10. One actuator moves four joints, in an order the springs and stops decide.
 * :func:`case_closing`: one of the core's documented grasp cases (``GRASP_CASES``: "cylinder",
   "sphere", "ejection"), with its object: the fingers touch it one link after another and the
-  finger planes turn (theta2 yields), the shape adaptation of the paper's spherical mechanism.
+  finger planes turn (theta2 yields), the shape adaptation of the paper's spherical mechanism;
+  its links coloured by their contact states as the Grasp panel colours them (the tour).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ from kinematics.hand import HandParams
 from kinematics.spherical_finger import actuator_length
 
 from .colours import COLOUR_PUSHES, COLOUR_STRUCTURE, RGB, grasp_state_colour
-from .grasp_state import GraspResult
+from .grasp_state import GraspResult, link_states
 
 #: The object of a closing, drawn translucent.
 COLOUR_OBJECT = (230, 200, 120)
@@ -97,7 +98,8 @@ class ClosingFrames:
         ]
 
 
-def _frames(closings: list[Closing], obj: object | None, title: str, summary: str):
+def _frames(closings: list[Closing], obj: object | None, title: str, summary: str,
+            states: bool = False):  # fmt: skip
     length = max(len(c.q) for c in closings)
 
     def padded(values: np.ndarray) -> np.ndarray:
@@ -110,11 +112,12 @@ def _frames(closings: list[Closing], obj: object | None, title: str, summary: st
     def stack(name: str) -> np.ndarray:
         return np.stack([padded(getattr(c, name)) for c in closings], axis=1)
 
+    link = np.stack([padded(link_states(c)) for c in closings], axis=1) if states else None
     return ClosingFrames(
         postures=stack("q"), d0=stack("d0"), actuator_force=stack("actuator_force"),
         forces=stack("forces"), in_contact=stack("in_contact").astype(bool),
         contact_points=stack("contact_points"), contact_normals=stack("contact_normals"),
-        obj=obj, title=title, closings=tuple(closings), summary=summary,
+        obj=obj, title=title, closings=tuple(closings), summary=summary, states=link,
     )  # fmt: skip
 
 
@@ -183,7 +186,7 @@ def case_closing(name: str, hand: HandParams | None = None) -> ClosingFrames:
     )
     return _frames(
         list(grasp.fingers), case.obj, f"the {name} case from the {case.start} preset, "
-        f"f10 = {case.f10:g} N", summary,
+        f"f10 = {case.f10:g} N", summary, states=True,
     )  # fmt: skip
 
 

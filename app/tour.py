@@ -337,8 +337,9 @@ def step_text(step: TourStep, view: HandView) -> str:
             f"The hand closes on a rod ({frames.title}). Each link stops where it meets the "
             f"object and the others go on: the finger **adapts its shape** ({order}). The "
             f"planes of fingers 2 and 3 turn by {turn[1]:+.1f}° and {turn[2]:+.1f}° (θ2 "
-            f"yields) before their distal phalanges come down on it. Result: "
-            f"{frames.summary.split(';')[0]}."
+            f"yields) before their distal phalanges come down on it. Colours as in the Grasp "
+            f"tab: green, a link pushing on the rod; amber, just touching; pale blue, not "
+            f"touching. Result: {frames.summary.split(';')[0]}."
         )
     if step.key == "colours":
         return (

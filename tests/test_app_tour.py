@@ -314,3 +314,36 @@ def test_the_tour_sets_the_grasp_playback_aside_and_leaving_puts_it_back(page) -
         time.sleep(0.05)
     assert panel.frame > paused  # it plays on from where it paused
     panel.stop_playing()
+
+
+def test_the_closing_step_colours_its_links_as_the_grasp_panel_does(page) -> None:
+    """The closing step plays the core's closing of the cylinder case (close_hand run here)
+    in the Grasp tab's colours: at the final frame a link pushing on the rod is green, one
+    that does not touch pale blue."""
+    from app.colours import COLOUR_FREE, COLOUR_PUSHES, ZERO_FORCE_FRACTION
+    from kinematics.grasp import GRASP_CASES, close_hand
+
+    case = GRASP_CASES["cylinder"]
+    core = close_hand(case.obj, HandParams(), f10=case.f10, start=case.start)
+    index = [s.key for s in STEPS].index("closing")
+    page.tour.go(index)
+    _, frames = animation_views(page.app.state.hand.inputs.params, "cylinder")
+    last = frames.count - 1
+    hand = page.tour.hand
+    deadline = time.monotonic() + 60
+    while page.tour.frames_played < frames.count + 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    final = frames.colours(last)
+    for i, closing in enumerate(core.fingers):
+        np.testing.assert_array_equal(frames.postures[len(closing) - 1:, i], closing.q[-1:].repeat(
+            frames.count - len(closing) + 1, axis=0))  # fmt: skip
+        for k in range(4):
+            band = ZERO_FORCE_FRACTION * case.f10  # within it: just touching
+            touching = bool(closing.in_contact[-1, k]) and closing.forces[-1, k] > band
+            want = COLOUR_PUSHES if touching else COLOUR_FREE
+            if bool(closing.in_contact[-1, k]) and not touching:
+                continue  # just touching: amber
+            assert final[i][k] == want, (i, k, final[i][k])
+    assert any(c == COLOUR_PUSHES for row in final for c in row)
+    assert hand is not None
+    page.tour.end()
