@@ -270,16 +270,7 @@ class ReviewDocument:
 
     def summary(self) -> str:
         """A few words for the activity line: the design and the pose."""
-        changed = [
-            name for name in DESIGN_NAMES
-            if getattr(self.design, name) != getattr(SphericalFingerParams(), name)
-        ]  # fmt: skip
-        design = (
-            "Table 1"
-            if not changed
-            else f"Table 1 with {', '.join(changed[:4])}" + ("…" if len(changed) > 4 else "")
-        )
-        words = f"design {design}, {self.preset} pose, f10 = {self.f10:g} N"
+        words = f"{design_words(self.design)}, {self.preset} pose, f10 = {self.f10:g} N"
         codec = grasp_codec()
         if self.grasp is not None and codec is not None:
             settings = codec.from_dict(self.grasp.settings, self.grasp.version)
@@ -339,6 +330,17 @@ class ReviewDocument:
         """Validate a parsed file (see :meth:`from_json`)."""
         reader = _Reader()
         return reader.document(data)
+
+
+def design_words(design: SphericalFingerParams) -> str:
+    """The design in a few words: "design Table 1", "design Table 1 with l2, k3"."""
+    changed = [
+        name for name in DESIGN_NAMES
+        if getattr(design, name) != getattr(SphericalFingerParams(), name)
+    ]  # fmt: skip
+    if not changed:
+        return "design Table 1"
+    return f"design Table 1 with {', '.join(changed[:4])}" + ("…" if len(changed) > 4 else "")
 
 
 # -- validation helpers ----------------------------------------------------------------------

@@ -149,11 +149,12 @@ def framed_camera(view: HandView) -> CameraPose:
 
 
 def _html(serializer, title: str, caption: str) -> str:
-    """The serializer's standalone HTML, titled, with a caption over the view."""
+    """The serializer's standalone HTML, titled, with a caption over the view (above an
+    animation's playback bar, whose pause button and timeline stay reachable)."""
     page = serializer.as_html()
     page = page.replace("<title>Viser</title>", f"<title>{html.escape(title)}</title>", 1)
     note = (
-        '<div id="fingerviz-caption" style="position:fixed;left:12px;bottom:10px;z-index:10;'
+        '<div id="fingerviz-caption" style="position:fixed;left:12px;bottom:52px;z-index:10;'
         "max-width:60%;padding:6px 10px;border-radius:6px;background:rgba(255,255,255,0.85);"
         'font:13px/1.35 sans-serif;color:#222;pointer-events:none">'
         f"<b>{html.escape(title)}</b><br>{html.escape(caption)}</div>"
@@ -163,6 +164,12 @@ def _html(serializer, title: str, caption: str) -> str:
 
 def _stamp() -> str:
     return time.strftime("%Y-%m-%d %H:%M", time.localtime())
+
+
+def design_words(design) -> str:
+    from .review import design_words as words
+
+    return words(design)
 
 
 def _design_words(view: HandView) -> str:
@@ -268,9 +275,19 @@ def closing_html(
         serializer.insert_sleep(1.0)  # hold the final state a moment
         return _html(
             serializer, f"fingerviz review: {frames.title}",
-            f"{frames.count} steps; green: a link touching the object, arrows: its contact "
-            f"force. {frames.summary}. {_design_words(view)}. Exported {_stamp()}.",
+            f"{frames.count} steps; {_closing_colours(frames)}, arrows: the contact forces. "
+            f"{frames.summary}. The {design_words(view.inputs.design)}. Exported {_stamp()}.",
         )  # fmt: skip
+
+
+def _closing_colours(frames: ClosingFrames) -> str:
+    if frames.states is None:
+        return "green: a link touching the object"
+    return (
+        "colours as in the Grasp tab: green, a link pushing on the object; amber, just "
+        "touching; red, its contact lost while the actuator pulled (ejected); pale blue, not "
+        "touching"
+    )
 
 
 # -- tables and pictures -------------------------------------------------------------------

@@ -7,12 +7,15 @@ reports it, must follow the presenter's; a tour step must change one page's pixe
 
 from __future__ import annotations
 
+import io
 import json
 import re
 
 import numpy as np
+from PIL import Image
 
 from app.colours import COLOUR_PULLS, COLOUR_PUSHES, COLOUR_SPHERICAL
+from app.scene_export import FPS
 from tests.browser.pixels import changed_mask, settled_screenshot, wait_until
 from tests.browser.test_browser_hand import labelled_box, open_page, type_keys
 
@@ -199,3 +202,172 @@ def test_a_tour_step_changes_one_page_only(running_app, browser) -> None:
 
 def guide_session(app, index: int):
     return sorted(app.session_list(), key=lambda s: s.id)[index]
+
+
+# -- the Grasp panel's closing, a save -> upload round trip, the whole tour ------------------
+
+
+def _close_the_hand(app, page, case: str = "sphere"):
+    """In the Grasp tab, choose a case and press Close the hand; wait for the playback's end."""
+    open_tab(page, "Grasp")
+    page.get_by_role("button", name=case, exact=True).click()
+    wait_until(page, lambda: app.state.grasp.settings.case == case, what="the case")
+    page.get_by_role("button", name="Close the hand").click()
+    page.get_by_text(re.compile(r"the hand closed in [\d.]+ s")).first.wait_for(timeout=90_000)
+    result = app.state.grasp.result
+    last = result.frames.count - 1
+    page.get_by_text(f"frame {last} of {last}").first.wait_for(timeout=60_000)
+    return result
+
+
+def _offline(browser, path):
+    """Open an exported file from disk with every non-file request aborted."""
+    viewer = browser.new_page(viewport={"width": 1280, "height": 800})
+    blocked: list[str] = []
+
+    def route(request_route) -> None:
+        url = request_route.request.url
+        if url.startswith(("file:", "data:", "blob:")):
+            request_route.continue_()
+        else:
+            blocked.append(url)
+            request_route.abort()
+
+    viewer.route("**/*", route)
+    viewer.goto(path.as_uri())
+    wait_until(viewer, lambda: viewer.title().startswith("fingerviz review"), what="the title")
+    return viewer, blocked
+
+
+def test_the_grasp_panels_closing_exports_and_opens_offline(running_app, browser, tmp_path):
+    """Close the hand on the sphere case in the Grasp tab, export "Closing" (HTML) and
+    "Closing CSV" from the Review tab: the CSV is that closing's per-step forces, and the
+    HTML, opened from disk after the app stopped, plays it: the hand in the Grasp tab's
+    colours (green links pushing on the ball, pale blue ones not touching)."""
+    from app.colours import COLOUR_FREE
+
+    app = running_app
+    page = open_page(app, browser)
+    result = _close_the_hand(app, page)
+    open_tab(page, "Review")
+    page.get_by_text("Export for the minutes").first.click()
+    page.wait_for_timeout(400)
+    with page.expect_download(timeout=60_000) as download:
+        page.get_by_role("button", name="Closing CSV", exact=True).click()
+    table = tmp_path / "closing.csv"
+    download.value.save_as(table)
+    rows = [line.split(",") for line in table.read_text().splitlines()[1:]]
+    for i, closing in enumerate(result.closings):
+        mine = [r for r in rows if r[1] == str(i + 1)]
+        assert len(mine) == len(closing.q)
+        forces = np.array([[float(v) for v in r[8:12]] for r in mine])
+        np.testing.assert_allclose(forces, closing.forces, rtol=1e-5, atol=1e-9)
+    page.get_by_text(re.compile("It is the closing of the Grasp tab")).first.wait_for(
+        timeout=20_000
+    )
+    with page.expect_download(timeout=120_000) as download:
+        page.get_by_role("button", name="Closing", exact=True).click()
+    path = tmp_path / "closing.html"
+    download.value.save_as(path)
+    page.close()
+    app.stop()  # no server any more
+    viewer, blocked = _offline(browser, path)
+    assert "the hand closed on the sphere" in viewer.title()
+    viewer.wait_for_timeout(3000)  # it plays, in a loop
+    # the person types a time in the playback bar within the held final state: it pauses there
+    held = result.frames.count / FPS + 0.5
+    viewer.locator("input[inputmode=decimal]").first.fill(f"{held:.1f}")
+    viewer.wait_for_timeout(1500)
+    # a software renderer takes tens of seconds per screenshot of this scene
+    shot = np.asarray(Image.open(io.BytesIO(viewer.screenshot(timeout=180_000))).convert("RGB"))
+    Image.fromarray(shot).save(tmp_path / "closing_offline.png")
+    assert blocked == [], f"the export asked the network for {blocked}"
+    assert colour_pixels(shot, COLOUR_PUSHES) > 800, colour_pixels(shot, COLOUR_PUSHES)
+    assert colour_pixels(shot, COLOUR_FREE, 25) > 800, colour_pixels(shot, COLOUR_FREE, 25)
+    viewer.close()
+
+
+def test_save_then_upload_restores_the_review_with_its_grasp(running_app, browser, tmp_path):
+    """Save the review (download), change it in the page, upload the saved file: the shared
+    review is the saved one again, the grasp's object and settings included, and the Grasp
+    tab shows them."""
+    app = running_app
+    page = open_page(app, browser)
+    open_tab(page, "Grasp")
+    page.get_by_role("button", name="cylinder", exact=True).click()
+    wait_until(page, lambda: app.state.grasp.settings.case == "cylinder", what="the case")
+    page.get_by_role("tab", name="Hand").click()
+    page.get_by_role("button", name="spherical", exact=True).first.click()
+    wait_until(page, lambda: app.state.hand.inputs.preset == "spherical", what="the preset")
+    saved_inputs = app.state.inputs()
+    open_tab(page, "Review")
+    with page.expect_download(timeout=30_000) as download:
+        page.get_by_role("button", name="Save review (JSON)").click()
+    saved = tmp_path / "review.json"
+    download.value.save_as(saved)
+    data = json.loads(saved.read_text())
+    assert data["grasp"]["settings"]["case"] == "cylinder"
+    # the review changes: another case, another preset
+    open_tab(page, "Grasp")
+    page.get_by_role("button", name="sphere", exact=True).click()
+    wait_until(page, lambda: app.state.grasp.settings.case == "sphere", what="the case")
+    assert app.state.inputs() != saved_inputs
+    open_tab(page, "Review")
+    page.locator("input[type=file]").first.set_input_files(str(saved))
+    wait_until(page, lambda: app.state.inputs() == saved_inputs, what="the load")
+    page.get_by_text(re.compile(r"loaded review\.json")).first.wait_for(timeout=20_000)
+    open_tab(page, "Grasp")
+    radius = labelled_box(page, "Cylinder radius (mm)")
+    wait_until(page, lambda: radius.is_visible() and radius.input_value() == "7", what="the box")
+    page.close()
+
+
+def test_every_tour_step_shows_its_hand_and_words_and_leaving_restores_the_review(
+    running_app, browser, tmp_path
+) -> None:
+    """A person who has played a closing in the Grasp tab takes the whole tour with Next: each
+    step's heading and words are on the page and its hand is drawn (hiding it changes many
+    pixels); leaving puts their view back as it was: the playback's final frame, the camera."""
+    from app.tour import STEPS
+    from tests.browser.pixels import screenshot_rgb
+
+    app = running_app
+    page = open_page(app, browser)
+    _close_the_hand(app, page)
+    session = guide_session(app, 0)
+    assert session.grasp_panel.nodes.root.visible
+    view = (slice(150, 760), slice(0, 860))  # the 3D view left of the panel, below the toasts
+    before = settled_screenshot(page)
+    open_tab(page, "Tour")
+    page.get_by_role("button", name="Start the tour").click()
+    for index, step in enumerate(STEPS):
+        heading = f"Step {index + 1} of {len(STEPS)}: {step.title}"
+        page.get_by_text(heading).first.wait_for(timeout=30_000)
+        wait_until(
+            page, lambda: "computing" not in session.tour.body.content, timeout=60,
+            what="the step's words",
+        )  # fmt: skip
+        words = session.tour.body.content.replace("*", "").split(".")[0][:40]
+        page.get_by_text(words).first.wait_for(timeout=20_000)
+        page.wait_for_timeout(1500)
+        shown = screenshot_rgb(page)
+        page.screenshot(path=str(tmp_path / f"tour_step{index + 1}.png"))
+        session.tour.hand.frame.visible = False
+        page.wait_for_timeout(700)
+        hidden = screenshot_rgb(page)
+        session.tour.hand.frame.visible = True
+        drawn = int(changed_mask(shown[view], hidden[view]).sum())
+        print(f"step {index + 1} ({step.key}): the hand covers {drawn} px")
+        assert drawn > 8000, (step.key, drawn)
+        assert not session.grasp_panel.nodes.root.visible  # set aside while touring
+        if index < len(STEPS) - 1:
+            page.get_by_role("button", name="Next").click()
+    page.get_by_role("button", name="Leave the tour").click()
+    wait_until(page, lambda: not session.tour.active, what="leaving")
+    open_tab(page, "Grasp")
+    after = settled_screenshot(page)
+    moved = changed_mask(before[view], after[view]).mean()
+    print(f"after the tour, {moved:.4f} of the view differs from before it")
+    assert moved < 0.01
+    assert session.grasp_panel.nodes.root.visible
+    page.close()
