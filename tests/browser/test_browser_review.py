@@ -296,7 +296,8 @@ def test_save_then_upload_restores_the_review_with_its_grasp(running_app, browse
     open_tab(page, "Grasp")
     page.get_by_role("button", name="cylinder", exact=True).click()
     wait_until(page, lambda: app.state.grasp.settings.case == "cylinder", what="the case")
-    page.get_by_role("tab", name="Hand").click()
+    open_tab(page, "Hand")
+    page.get_by_text("Grasp and actuator").first.click()  # a folder, closed at first
     page.get_by_role("button", name="spherical", exact=True).first.click()
     wait_until(page, lambda: app.state.hand.inputs.preset == "spherical", what="the preset")
     saved_inputs = app.state.inputs()
@@ -313,7 +314,9 @@ def test_save_then_upload_restores_the_review_with_its_grasp(running_app, browse
     wait_until(page, lambda: app.state.grasp.settings.case == "sphere", what="the case")
     assert app.state.inputs() != saved_inputs
     open_tab(page, "Review")
-    page.locator("input[type=file]").first.set_input_files(str(saved))
+    with page.expect_file_chooser(timeout=20_000) as chooser:  # as a person picks the file
+        page.get_by_role("button", name=re.compile("^Load review")).click()
+    chooser.value.set_files(str(saved))
     wait_until(page, lambda: app.state.inputs() == saved_inputs, what="the load")
     page.get_by_text(re.compile(r"loaded review\.json")).first.wait_for(timeout=20_000)
     open_tab(page, "Grasp")
@@ -352,13 +355,20 @@ def test_every_tour_step_shows_its_hand_and_words_and_leaving_restores_the_revie
         page.wait_for_timeout(1500)
         shown = screenshot_rgb(page)
         page.screenshot(path=str(tmp_path / f"tour_step{index + 1}.png"))
-        session.tour.hand.frame.visible = False
-        page.wait_for_timeout(700)
-        hidden = screenshot_rgb(page)
-        session.tour.hand.frame.visible = True
-        drawn = int(changed_mask(shown[view], hidden[view]).sum())
-        print(f"step {index + 1} ({step.key}): the hand covers {drawn} px")
-        assert drawn > 8000, (step.key, drawn)
+        covers = {}
+        for what, handle in (
+            ("the step", session.tour.root),
+            ("its hand", session.tour.hand.frame),
+        ):
+            handle.visible = False
+            page.wait_for_timeout(700)
+            hidden = screenshot_rgb(page)
+            handle.visible = True
+            covers[what] = int(changed_mask(shown[view], hidden[view]).sum())
+        print(f"step {index + 1} ({step.key}): {covers}")
+        assert covers["the step"] > 8000, (step.key, covers)
+        if "links" in step.groups:  # the phalanges are drawn: the hand is on the screen
+            assert covers["its hand"] > 8000, (step.key, covers)
         assert not session.grasp_panel.nodes.root.visible  # set aside while touring
         if index < len(STEPS) - 1:
             page.get_by_role("button", name="Next").click()
