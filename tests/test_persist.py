@@ -383,3 +383,33 @@ def test_sigterm_writes_the_last_change(tmp_path) -> None:
     saved = REVIEW_FILE.decode(state_file.read_bytes())
     mean = float(np.degrees(np.mean([row[1] for row in saved.pose])))
     assert mean == pytest.approx(-90.0, abs=1e-9)
+
+
+def test_resume_restores_the_grasp_settings_and_tells_of_a_migration(tmp_path, capsys) -> None:
+    """What ``fingerviz --resume`` does (open_store, attach_store): a state file in the review
+    format brings the grasp settings back; one of the earlier format is migrated, said on the
+    console, and the next write is a review file."""
+    from types import SimpleNamespace
+
+    from app.__main__ import attach_store, open_store, parse_args
+
+    path = tmp_path / "review.json"
+    state = _changed_state()
+    atomic_write(path, REVIEW_FILE.encode(REVIEW_FILE.capture(state)))
+    store, saved = open_store(parse_args(["--resume", "--state-file", str(path)]))
+    resumed = SimpleNamespace(state=ReviewState())
+    attach_store(resumed, store, saved)
+    store.close()
+    assert resumed.state.inputs() == state.inputs() and resumed.state.grasp.settings == GRASP
+    assert "restored the review saved in" in capsys.readouterr().out
+
+    atomic_write(path, STATE_V1.encode(STATE_V1.capture(state)))
+    store, saved = open_store(parse_args(["--resume", "--state-file", str(path)]))
+    resumed = SimpleNamespace(state=ReviewState())
+    attach_store(resumed, store, saved)
+    assert "earlier format" in capsys.readouterr().out
+    assert resumed.state.hand.inputs == state.hand.inputs
+    resumed.state.set_f10(4.0)
+    store.close()
+    assert json.loads(path.read_text())["format"] == "fingerviz-review"
+    assert REVIEW_FILE.decode(path.read_bytes()).f10 == 4.0

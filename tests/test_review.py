@@ -791,3 +791,16 @@ def test_without_a_closing_the_exports_send_the_free_closing_and_say_so(page) ->
     assert len(sent) == 1 and "free closing" in panel.export_message.content
     rows = list(csv_rows(sent[0][1].decode()))[1:]
     assert {r[1] for r in rows} == {"1", "2", "3"}
+
+
+def test_undo_reverts_a_change_of_the_grasp_settings(page) -> None:
+    """The grasp's settings are part of the review: a case chosen in the Grasp tab is one
+    change the activity line names, and Undo puts the settings before it back."""
+    app = page.app
+    before = app.state.grasp.settings
+    click(page.grasp_panel.cases, "cylinder")
+    assert app.state.grasp.settings == case_settings("cylinder")
+    assert "grasp: the cylinder case" in page.activity.line.content
+    click(page.activity.undo)
+    assert app.state.grasp.settings == before
+    assert page.grasp_panel.kind.value == "sphere"  # the panel shows the settings again
