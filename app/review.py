@@ -52,8 +52,10 @@ The format (version :data:`VERSION`; core units: mm, rad, N)::
   :data:`app.grasp_state.MAX_MESH_FACES` triangles (the upload's own limit) and three times as
   many vertices, closed and oriented (:class:`kinematics.grasp.MeshObject` checks it again), so
   a saved review closes on the same object anywhere; such a file stays well under
-  :data:`MAX_BYTES` (2,000 triangles: about 0.2 MB). The name is only shown. The section is
-  optional: a file without it leaves the grasp settings in use as they are. The grasp
+  :data:`MAX_BYTES` (with 1,936 triangles: 129 kB, measured by ``tests/test_review.py``), and
+  a file that would not is refused when saved, never written unreadable. The name is only
+  shown. The section is optional: a file without it leaves the grasp settings in use as they
+  are. The grasp
   panel's latest closing is a result, not an input: it is not saved (close the hand again).
   The codec is registered (:func:`register_grasp_codec`) at the end of this module;
   without one (a test), a file's grasp section is kept as JSON and not applied.
@@ -77,6 +79,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -311,8 +314,21 @@ class ReviewDocument:
         return document
 
     def to_json(self) -> str:
-        """The file's text (UTF-8 JSON; floats written so that they read back exactly)."""
-        return json.dumps(self.to_dict(), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+        """The file's text (UTF-8 JSON; floats written so that they read back exactly; a list
+        of numbers on one line: a pose row, a target, a mesh's vertex or face).
+
+        Raises:
+            ValueError: the text would be over :data:`MAX_BYTES` (it could not be read back).
+        """
+        text = json.dumps(self.to_dict(), indent=2, ensure_ascii=False, allow_nan=False)
+        text = _NUMBER_LIST.sub(_one_line, text) + "\n"
+        size = len(text.encode("utf-8"))
+        if size > MAX_BYTES:
+            raise ValueError(
+                f"the review would be {size:,} bytes, over the {MAX_BYTES:,} a review file may "
+                "have (the uploaded mesh is too large to save)"
+            )
+        return text
 
     @classmethod
     def from_json(cls, text: str | bytes) -> ReviewDocument:
@@ -367,6 +383,15 @@ def check_pose(pose: np.ndarray, hand: HandParams, where: str) -> None:
                     f"{math.degrees(value):.2f}° is outside its stops "
                     f"[{math.degrees(low):.2f}°, {math.degrees(high):.2f}°]"
                 )
+
+
+#: An innermost JSON list of numbers as ``json.dumps(indent=2)`` writes it, one per line (JSON
+#: numbers hold no brackets or quotes, so no string can match).
+_NUMBER_LIST = re.compile(r"\[(\s*-?[0-9][0-9.eE+-]*(?:,\s*-?[0-9][0-9.eE+-]*)*\s*)\]")
+
+
+def _one_line(match: re.Match[str]) -> str:
+    return "[" + ", ".join(part.strip() for part in match.group(1).split(",")) + "]"
 
 
 def _json_value(value: object) -> object:

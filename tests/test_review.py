@@ -804,3 +804,24 @@ def test_undo_reverts_a_change_of_the_grasp_settings(page) -> None:
     click(page.activity.undo)
     assert app.state.grasp.settings == before
     assert page.grasp_panel.kind.value == "sphere"  # the panel shows the settings again
+
+
+def test_a_mesh_at_the_upload_limit_saves_and_loads_back() -> None:
+    """An uploaded mesh of nearly MAX_MESH_FACES triangles goes in a file well under
+    MAX_BYTES and reads back the same (vertices exactly)."""
+    import trimesh
+
+    from app.grasp_state import MAX_MESH_FACES, with_object
+
+    ball = trimesh.creation.uv_sphere(radius=15.0, count=[24, 22])
+    assert MAX_MESH_FACES - 100 < len(ball.faces) <= MAX_MESH_FACES
+    mesh = MeshData("ball.stl", np.asarray(ball.vertices), np.asarray(ball.faces))
+    state = ReviewState()
+    state.set_grasp(with_object(state.grasp.settings, kind="mesh", mesh=mesh))
+    text = ReviewDocument.from_inputs(state.inputs()).to_json()
+    size = len(text.encode())
+    print(f"a review with a {len(ball.faces)}-triangle mesh: {size:,} bytes")
+    assert size < MAX_BYTES / 3
+    loaded = ReviewDocument.from_json(text).to_inputs(ReviewState().inputs())
+    assert loaded.grasp == state.grasp.settings
+    np.testing.assert_array_equal(loaded.grasp.object.mesh.vertices, mesh.vertices)
