@@ -1,8 +1,11 @@
 """Review, presenter mode, exports and the tour in a real browser (headless Chromium).
 
-The exported HTML is opened from disk (file://) after the app has stopped, with every request
-that is not a file aborted, and must show the hand; a follower's camera, as its own browser
-reports it, must follow the presenter's; a tour step must change one page's pixels only.
+The exported HTML (the scene, and the closing the Grasp tab ran) is opened from disk (file://)
+after the app has stopped, with every request that is not a file aborted, and must show the
+hand; a follower's camera, as its own browser reports it, must follow the presenter's; a saved
+review uploaded again restores the shared review, the grasp settings included; a tour step
+must change one page's pixels only, every step of the tour must draw its scene and words, and
+leaving it must put the person's view back as it was.
 """
 
 from __future__ import annotations
