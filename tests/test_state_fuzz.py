@@ -307,10 +307,6 @@ class StateMachine(RuleBasedStateMachine):
         self._call(self.state.load_design, design, "junk")
 
     @rule()
-    def undo_design_load(self) -> None:
-        self._call(self.state.undo_design_load)
-
-    @rule()
     def undo(self) -> None:
         self._call(self.state.undo)
 
