@@ -124,10 +124,14 @@ def test_a_sweep_is_cancelled_and_a_slider_answers_during_it(running_app, browse
     app = running_app
     page = open_page(app, browser)
     try:
-        open_explorer(page)  # the default: stable share, 15 x 15 (several seconds)
+        open_explorer(page)
+        # stable share at its largest grid, 41 x 41 (tens of seconds, however warm the caches
+        # of earlier tests are): the sweep is still running when the slider is dragged
+        type_keys(labelled_box(page, "x points"), "41")
+        type_keys(labelled_box(page, "y points"), "41")
         explorer = app.session_list()[0].hand_panel.explorer
         page.get_by_role("button", name="Run sweep").click()
-        page.get_by_text(re.compile(r"^Sweeping: \d+ of 225 designs")).first.wait_for(
+        page.get_by_text(re.compile(r"^Sweeping: \d+ of 1681 designs")).first.wait_for(
             timeout=30_000
         )
         assert explorer.sweeping
@@ -144,7 +148,7 @@ def test_a_sweep_is_cancelled_and_a_slider_answers_during_it(running_app, browse
         assert abs(moved - before) > math.radians(5.0)
         assert explorer.sweeping, "the sweep ended before the slider was tried"
         page.get_by_role("button", name="Cancel sweep").click()
-        page.get_by_text(re.compile(r"^Cancelled after \d+ of 225 designs")).first.wait_for(
+        page.get_by_text(re.compile(r"^Cancelled after \d+ of 1681 designs")).first.wait_for(
             timeout=30_000
         )
         sweep = explorer.picture.sweep
