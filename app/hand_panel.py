@@ -238,6 +238,11 @@ class HandPanel:
         self._map_lock = threading.Lock()
         self._target_shown: tuple[str, str, str] | None = None
         self._slider_shown: dict[int, tuple] = {}
+        #: per slider: the value it had when the app last wrote it, or when this person's
+        #: value was last applied; a slider holding another value has this person's newer
+        #: value on its way to the state, and a page update (which may carry an older state,
+        #: :mod:`app.fanout`) leaves it alone
+        self._slider_known: dict[int, float] = {}
         self._readout_shown: str | None = None
         self._form_shown: bool | None = None
         view = self.state.hand
@@ -378,9 +383,13 @@ class HandPanel:
                 # A partial value typed in the slider's own box (e.g. "-1" on the way to
                 # "-120"): not a position of the slider; the box clamps it when left.
                 return
-            low, high = self.slider_range(self.state.hand, joint)
-            target = min(max(rad(value), low), high)
-            self.state.set_joint(joint, target, self.fingers)
+            try:
+                low, high = self.slider_range(self.state.hand, joint)
+                target = min(max(rad(value), low), high)
+                self.state.set_joint(joint, target, self.fingers)
+            finally:  # applied (or refused): page updates show the state in this slider again
+                with self.session.render_lock:
+                    self._slider_known[id(slider)] = value
 
         return handler
 
@@ -459,8 +468,12 @@ class HandPanel:
                 slider.min, slider.max = low_deg, high_deg
                 slider.disabled = low_deg >= high_deg
             self._slider_shown[id(slider)] = (label, low_deg, high_deg)
+        known = self._slider_known.get(id(slider))
+        if known is not None and slider.value != known:
+            return  # this person's newer value is being applied: its update will follow
         if abs(slider.value - value) > 0.05:
             slider.value = value
+        self._slider_known[id(slider)] = slider.value
 
     def _show_f10(self, view: HandView, force: bool = False) -> None:
         text = fixed(view.inputs.f10, 3).rstrip("0").rstrip(".")

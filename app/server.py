@@ -18,6 +18,7 @@ import viser
 
 from .coupled_scene import COUPLED_BASE, GRID_CENTRE, CoupledFingerScene
 from .errors import guarded
+from .fanout import PageFanout
 from .gate import AccessGate, check_token
 from .grasp_scene import GraspObjectScene
 from .grasp_service import GraspJob, GraspListener, GraspOutcome, GraspService
@@ -88,6 +89,8 @@ class FingervizApp(GraspListener):
         self.maps = MapService()
         self.sessions: dict[int, Session] = {}
         self._sessions_lock = threading.Lock()
+        #: every page's own panels are updated off the change's call (:mod:`app.fanout`)
+        self.pages = PageFanout(self._render_page)
 
         self.grid = self.server.scene.add_grid(
             "/grid", width=0.6, height=0.6, cell_size=0.01, section_size=0.05, plane="xy",
@@ -140,15 +143,17 @@ class FingervizApp(GraspListener):
         with self.state._lock:  # no change of the state between its first view and the next
             with self._sessions_lock:
                 self.sessions[client.client_id] = session
-            session.show_hand(self.state.hand)
-            session.show_coupled(self.state.coupled)
-            session.show_grasp(self.state.grasp)
+            with session.render_lock:
+                session.show_hand(self.state.hand)
+                session.show_coupled(self.state.coupled)
+                session.show_grasp(self.state.grasp)
         LOG.info("client %s connected (%d connected)", client.client_id, len(self.sessions))
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         with self._sessions_lock:
             session = self.sessions.pop(client.client_id, None)
         if session is not None:
+            self.pages.forget(session)
             session.close()
         self.update_demand()
         LOG.info("client %s left (%d connected)", client.client_id, len(self.sessions))
@@ -180,38 +185,54 @@ class FingervizApp(GraspListener):
 
     # -- state -> scene and pages --------------------------------------------------------------
     def _push(self, state: ReviewState, part: str) -> None:
-        """The one function that pushes the state to the scene and every person's page."""
+        """The one function that pushes the state to the scene and every person's page: the
+        shared scene now (one window), each page's own panels off this call
+        (:meth:`flush_pages` waits for them)."""
         if part in ("grasp", "hand"):  # a closing of other settings or another hand is stale
             self.grasps.cancel_unless(state.grasp.settings, state.hand.inputs.params)
-        with self.batch():
-            self._push_parts(state, part)
+        with self.server.atomic():
+            if part == "coupled":
+                self.coupled_scene.show(state.coupled)
+            elif part == "grasp":
+                self.grasp_scene.show(state.grasp.settings.object)
+            else:
+                self.hand_scene.show(state.hand)
+        self.pages.mark(self.session_list(), part)
+
+    def flush_pages(self, timeout: float = 10.0) -> bool:
+        """Wait until every connected page shows the review state's newest snapshot (its
+        updates run on :attr:`pages`' thread); False if ``timeout`` s passed first. The
+        in-process tests call it after a change, before they read a page's widgets."""
+        return self.pages.flush(timeout)
 
     def batch(self) -> contextlib.ExitStack:
-        """One change's messages leave together: the shared scene's and every page's (one
-        window per connection, sent when the block ends)."""
+        """Messages sent in the block leave together: the shared scene's and every page's
+        (one window per connection, sent when the block ends)."""
         stack = contextlib.ExitStack()
         stack.enter_context(self.server.atomic())
         for session in self.session_list():
             stack.enter_context(session.client.atomic())
         return stack
 
-    def _push_parts(self, state: ReviewState, part: str) -> None:
-        if part == "coupled":
-            self.coupled_scene.show(state.coupled)
-        elif part == "grasp":
-            self.grasp_scene.show(state.grasp.settings.object)
-        else:
-            self.hand_scene.show(state.hand)
-        for session in self.session_list():
-            try:
-                if part == "coupled":
-                    session.show_coupled(state.coupled)
-                elif part == "grasp":
-                    session.show_grasp(state.grasp)
-                else:
-                    session.show_hand(state.hand)
-            except Exception:
-                LOG.error("updating the page of %s failed", session.who(), exc_info=True)
+    def _render_page(self, session: Session, parts: tuple[str, ...]) -> None:
+        """Bring one page up to date (on :attr:`pages`' thread): each part from the review
+        state's snapshot as it is now (a page that was behind skips the ones in between),
+        under the page's render lock, never the state's, in one window."""
+        if session.closed:
+            return
+        try:
+            with session.render_lock, session.client.atomic():
+                for part in parts:
+                    if session.closed:
+                        return
+                    if part == "coupled":
+                        session.show_coupled(self.state.coupled)
+                    elif part == "grasp":
+                        session.show_grasp(self.state.grasp)
+                    else:
+                        session.show_hand(self.state.hand)
+        except Exception as error:
+            LOG.error("updating the page of %s failed: %r", session.who(), error)
 
     def _frame_camera(self) -> None:
         """The camera every page opens with: the hand, filling the view."""
@@ -259,6 +280,7 @@ class FingervizApp(GraspListener):
     def stop(self) -> None:
         for session in self.session_list():  # their playback threads end first
             session.close()
+        self.pages.stop()
         self.grasps.stop()
         if self.gate is not None:
             self.gate.stop()

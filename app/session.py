@@ -175,6 +175,10 @@ class Session:
         self._map_lock = threading.Lock()
         self._workspace: viser.PointCloudHandle | None = None
         self.closed = False
+        #: held while this page's panels are updated from the review state (the app's page
+        #: thread, :mod:`app.fanout`, or this person's own callbacks): one update at a time,
+        #: each reading the state's newest snapshot once it holds the lock
+        self.render_lock = threading.RLock()
         with client.atomic():
             gui.add_html(TITLE_HTML)
             self.views = gui.add_button_group("View", options=("Hand", "Coupled", "Top", "Side"))
@@ -268,13 +272,13 @@ class Session:
             return
         self.selected = choice
         self._clear_target()
-        self.show_hand(self.app.state.hand)
+        self.refresh_hand()
 
     def set_map_force(self, index: int) -> None:
         if index not in (1, 2, 3, 4):
             raise ValueError(f"the map shows f1..f4; got f{index}")
         self.map_force = index
-        self.show_hand(self.app.state.hand)
+        self.refresh_hand()
 
     def tip_mm(self, view: HandView) -> np.ndarray:
         return HandScene.fingertips_mm(view)[self.fingers[0]]
@@ -288,7 +292,7 @@ class Session:
         result = self.app.state.solve_target(finger, self.target_mm)
         self.target_result = result
         self._target_pose = tuple(float(v) for v in np.asarray(result.q, dtype=float))
-        self.show_hand(self.app.state.hand)
+        self.refresh_hand()
 
     def _clear_target(self) -> None:
         self.target_mm = None
@@ -416,6 +420,11 @@ class Session:
             camera.look_at = look_at
 
     # -- state -> this person's widgets and nodes ---------------------------------------------
+    def refresh_hand(self) -> None:
+        """Show the review state's hand as it is now (after a choice of this person's)."""
+        with self.render_lock:
+            self.show_hand(self.app.state.hand)
+
     def show_hand(self, view: HandView) -> None:
         if self.closed:
             return
@@ -501,13 +510,14 @@ class Session:
     def _on_picture(self, picture: MapPicture) -> None:
         """A picture computed on the map thread: show it if it is still what this person
         wants (a newer request wins)."""
-        with self._map_lock:
-            wanted = self._map_wanted
-        if self.closed or picture.request != wanted:
-            return
-        view = self.app.state.hand
-        with self.client.atomic():
-            self.hand_panel.show_map(picture, view, None, self._markers(view, picture))
+        with self.render_lock:
+            with self._map_lock:
+                wanted = self._map_wanted
+            if self.closed or picture.request != wanted:
+                return
+            view = self.app.state.hand
+            with self.client.atomic():
+                self.hand_panel.show_map(picture, view, None, self._markers(view, picture))
 
     def show_coupled(self, view: CoupledFingerView) -> None:
         if self.closed:

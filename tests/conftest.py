@@ -19,6 +19,8 @@ from collections.abc import Iterator
 
 import pytest
 
+from tests.pagesync import settle, track  # noqa: F401  (re-exported for the tests)
+
 
 def pytest_configure(config: pytest.Config) -> None:
     """Every app a test starts (in-process or a ``fingerviz`` subprocess) saves its review
@@ -126,7 +128,7 @@ def running_app() -> Iterator[object]:
     """A :class:`app.server.FingervizApp` serving on a free loopback port."""
     from app.server import FingervizApp
 
-    app = FingervizApp(host="127.0.0.1", port=free_port())
+    app = track(FingervizApp(host="127.0.0.1", port=free_port()))
     try:
         yield app
     finally:
@@ -142,7 +144,7 @@ def gated_app() -> Iterator[object]:
     """The app behind its access gate (token :data:`GATE_TOKEN`) on a free loopback port."""
     from app.server import FingervizApp
 
-    app = FingervizApp(host="127.0.0.1", port=free_port(), token=GATE_TOKEN)
+    app = track(FingervizApp(host="127.0.0.1", port=free_port(), token=GATE_TOKEN))
     try:
         yield app
     finally:

@@ -24,7 +24,7 @@ from kinematics.coupled_finger import (
     solve_ik,
     solve_ik_paper,
 )
-from tests.conftest import free_port
+from tests.conftest import free_port, settle
 
 
 def _urdf_tip_mm(app) -> np.ndarray:
@@ -38,6 +38,7 @@ def _type(box, text: str) -> None:
     box.value = ""
     for end in range(1, len(text) + 1):
         box.value = text[:end]
+    settle()
 
 
 def _type_target(page, target_mm) -> None:
@@ -46,6 +47,7 @@ def _type_target(page, target_mm) -> None:
     for box, value in zip((panel.target_x, panel.target_y, panel.target_z), target_mm, strict=True):
         _type(box, f"{float(value):g}")
     panel.target_form.submit()
+    settle()
 
 
 def _drag_gizmo(app, position_m) -> None:
@@ -55,6 +57,7 @@ def _drag_gizmo(app, position_m) -> None:
     event = viser.TransformControlsEvent(client=None, client_id=None, target=gizmo, phase="update")
     for callback in list(gizmo._impl_aux.update_cb):
         callback(event)
+    settle(app)
 
 
 def test_starts_on_the_default_target_with_the_exact_ik(page) -> None:
@@ -183,6 +186,7 @@ def test_the_readout_says_each_result_on_its_own_line(page) -> None:
     click = page.coupled_panel.table_ii
     for callback in list(click._impl.update_cb):
         callback(viser.GuiEvent(client=None, client_id=None, target=click))
+    settle(page.app)
     readout = page.coupled_panel.readout.content
     # Markdown joins lines without a hard break: every result line ends with one.
     results = readout.split("\n\n")[-1].split("  \n")
@@ -244,6 +248,7 @@ def test_cli_serves_on_loopback_and_warns_for_a_wider_bind() -> None:
 def _click(handle) -> None:
     for callback in list(handle._impl.update_cb):
         callback(viser.GuiEvent(client=None, client_id=None, target=handle))
+    settle()
 
 
 def test_coupled_compare_draws_a_ghost_and_steps_table_ii(page) -> None:

@@ -47,7 +47,7 @@ from kinematics.hand import HandParams, grasp_configuration
 from kinematics.interference import hand_interference
 from kinematics.link_shapes import CONTACT_LINKS
 from kinematics.spherical_finger import LINK_NAMES
-from tests.conftest import PageClient
+from tests.conftest import PageClient, settle
 from tests.test_app_hand import click, press_enter, type_text
 
 HAND = HandParams()
@@ -62,6 +62,7 @@ def close_and_wait(session, fingers=(0, 1, 2)):
     else:
         click(panel.close_finger, str(fingers[0] + 1))
     assert session.app.grasps.wait_idle(120.0)
+    settle(session.app)
     panel.stop_playing()
     return session.app.state.grasp.result
 
@@ -71,6 +72,7 @@ def upload(panel, name: str, content: bytes) -> None:
     panel.upload._impl.value = UploadedFile(name, content)
     for callback in list(panel.upload._impl.update_cb):
         callback(viser.GuiEvent(client=None, client_id=None, target=panel.upload))
+    settle()
 
 
 def drag(gizmo, position_mm, phase: str) -> None:
@@ -78,6 +80,7 @@ def drag(gizmo, position_mm, phase: str) -> None:
     for callback in list(gizmo._impl_aux.update_cb):
         callback(viser.TransformControlsEvent(client=None, client_id=None, target=gizmo,
                                               phase=phase))  # fmt: skip
+    settle()
 
 
 def stl_bytes(mesh: trimesh.Trimesh) -> bytes:
@@ -452,6 +455,7 @@ def test_typed_placement_is_staged_and_applied_on_enter(page) -> None:
     np.testing.assert_allclose(scene_to_mm(panel.gizmo.position), (0, 0, 80), atol=1e-9)
     # switching the kind keeps each kind's sizes
     panel.kind.value = "box"
+    settle(app)
     assert app.state.grasp.settings.object.kind == "box"
     assert panel.half_extents["x"].visible and not panel.sphere_radius.visible
     panel.kind.value = "sphere"
@@ -640,6 +644,7 @@ def test_a_result_for_another_design_is_not_shown(page) -> None:
     close_and_wait(page)
     assert panel.result is not None
     app.state.set_design(redesign(app.state.hand.inputs.design, l3=36.0))
+    settle(app)
     assert panel.result is None and not panel.nodes.root.visible
     assert "design changed" in panel.status.content
     assert "/hand/finger_1" not in page._shadows

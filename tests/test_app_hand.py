@@ -48,7 +48,7 @@ from kinematics.spherical_finger import (
     finger_geometry,
     home_configuration,
 )
-from tests.conftest import PageClient
+from tests.conftest import PageClient, settle
 
 DESIGN = SphericalFingerParams()
 HAND = HandParams()
@@ -61,6 +61,7 @@ def click(handle, value: str | None = None) -> None:
         handle._impl.value = value
     for callback in list(handle._impl.update_cb):
         callback(viser.GuiEvent(client=None, client_id=None, target=handle))
+    settle()
 
 
 def type_text(box, text: str) -> None:
@@ -68,11 +69,13 @@ def type_text(box, text: str) -> None:
     box.value = ""
     for end in range(1, len(text) + 1):
         box.value = text[:end]
+    settle()
 
 
 def press_enter(form) -> None:
     """Enter in a box of ``form``: the form is submitted (its on_submit callbacks run)."""
     form.submit()
+    settle()
 
 
 def expected_colour(f: float, ok: bool, f10: float = 1.0) -> tuple[int, int, int]:
@@ -130,6 +133,7 @@ def link_world_mm(app, finger: int, link: str) -> np.ndarray:
 
 def choose_finger(session, label: str) -> None:
     session.hand_panel.finger.value = label
+    settle()
 
 
 def test_default_hand_colours_and_links_follow_the_core(page) -> None:
@@ -230,6 +234,7 @@ def test_all_three_sliders_move_every_finger_by_the_same_step(page) -> None:
     assert slider.value == pytest.approx(math.degrees(spread.mean()), abs=0.051)
     assert "mean" in slider.label
     slider.value = round(slider.value + 5.0, 1)
+    settle(app)
     moved = app.state.hand.inputs.q_array[:, 1]
     step = moved - spread
     np.testing.assert_allclose(step, step[0], atol=1e-12)  # the same step for every finger
@@ -546,6 +551,7 @@ def test_fingertip_target_typed_and_dragged_solves_the_selected_finger(page) -> 
     assert "unreachable" in panel.target_result.content
     # Someone moving that finger makes the target stale: it is dropped.
     app.state.set_joint("theta7", HOME[3] + 0.1, (0,))
+    settle(app)
     assert page.target_mm is None and not page.miss_line.visible
 
 
@@ -599,6 +605,7 @@ def test_finger_choice_is_per_person(running_app) -> None:
         choose_finger(first, "finger 3")
         assert first.selected == "3" and second.selected == "all"
         first.hand_panel.sliders["theta6"].value = 160.0
+        settle(app)
         q = app.state.hand.inputs.q_array
         assert q[2, 2] == pytest.approx(math.radians(160.0)) and q[0, 2] == HOME[2]
         # The other page shows the mean of the three (the pose is shared).
@@ -808,6 +815,7 @@ def test_interfering_poses_are_flagged_with_the_pair_named(page) -> None:
     readout names the pair."""
     app = page.app
     page.hand_panel.sliders["theta6"].value = 200.0
+    settle(app)
     q = app.state.hand.inputs.q_array
     result = hand_interference(q, HAND)
     assert list(result.finger_status) == [app.state.hand.statuses[i] for i in range(3)]

@@ -42,7 +42,7 @@ from app.state import COUPLED_PARAMETER_SETS, CoupledFingerInputs, ReviewState
 from kinematics.grasp import close_finger
 from kinematics.hand import HandParams, grasp_configuration
 from kinematics.spherical_finger import SphericalFingerParams, contact_forces
-from tests.conftest import PageClient, free_port
+from tests.conftest import PageClient, free_port, settle
 
 REPO = Path(__file__).resolve().parent.parent
 HAND = HandParams()
@@ -54,6 +54,7 @@ def click(handle, value=None) -> None:
         handle._impl.value = value
     for callback in list(handle._impl.update_cb):
         callback(viser.GuiEvent(client=None, client_id=None, target=handle))
+    settle()
 
 
 def upload(session, name: str, content: bytes) -> None:
