@@ -13,7 +13,9 @@ other, each from the review state's newest snapshot as it reads it then. Hence:
 * nothing lost at the end of a burst: a page marked while it is being rendered stays dirty
   and is rendered again;
 * a closed page is skipped; an exception of one page's render is logged (one line) and the
-  thread carries on; the review state's lock is never held while rendering.
+  thread carries on; the review state's lock is never held while rendering (before each page
+  the thread waits until no change holds it, then lets it go: a change's own call does not
+  share the interpreter with the renders).
 
 One thread, not a pool: the renders are Python under the GIL on a machine with few cores, and
 one thread keeps a page's renders ordered without further locking (the benchmark,
@@ -37,8 +39,18 @@ Render = Callable[[Hashable, tuple[str, ...]], None]
 class PageFanout:
     """``PageFanout(render)``; :meth:`mark` pages dirty, the thread calls ``render`` for them."""
 
-    def __init__(self, render: Render, name: str = "fingerviz-pages") -> None:
+    def __init__(
+        self,
+        render: Render,
+        name: str = "fingerviz-pages",
+        wait_turn: Callable[[], None] | None = None,
+    ) -> None:
+        """``wait_turn()``: called before each page's render, not holding anything; it may
+        block until a change under way has finished (the app waits for the review state's
+        lock to be free, and releases it at once), so that a change's own call does not
+        compete with the pages' renders for the interpreter."""
         self._render = render
+        self._wait_turn = wait_turn
         self._cond = threading.Condition()
         self._dirty: dict[Hashable, dict[str, None]] = {}  # page -> parts (ordered sets)
         self._rendering: Hashable | None = None
@@ -102,6 +114,17 @@ class PageFanout:
                 if self._stopped:
                     self._cond.notify_all()
                     return
+                self._rendering = True  # flush() waits from the mark on, not only the render
+            if self._wait_turn is not None:
+                try:
+                    self._wait_turn()
+                except Exception as error:
+                    LOG.error("waiting for a page update's turn failed: %r", error)
+            with self._cond:
+                if self._stopped or not self._dirty:
+                    self._rendering = None
+                    self._cond.notify_all()
+                    continue
                 page = next(iter(self._dirty))
                 parts = tuple(self._dirty.pop(page))
                 self._rendering = page

@@ -33,16 +33,23 @@ class ReviewRoom:
         self.app = app
         self.presenter: Session | None = None
         self._lock = threading.RLock()
+        #: the newest change or undo, which every page's activity line shows
+        self.latest_event: Event | None = None
         app.state.history.subscribe(self._on_event)
 
     # -- the activity line ---------------------------------------------------------------
     def _on_event(self, event: Event) -> None:
-        """A change or undo of the shared review (called under the state's lock)."""
-        for session in self.app.session_list():
-            try:
-                session.activity.show(event)
-            except Exception:
-                LOG.error("updating the activity line of %s failed", session.who(), exc_info=True)
+        """A change or undo of the shared review (called under the state's lock): every
+        page's activity line shows it, updated off this call with the pages' other panels
+        (:mod:`app.fanout`; a page that is behind shows the newest event)."""
+        self.latest_event = event
+        self.app.pages.mark(self.app.session_list(), "activity")
+
+    def show_activity(self, session: Session) -> None:
+        """Bring ``session``'s activity line up to date (on the pages' thread)."""
+        event = self.latest_event
+        if event is not None:
+            session.activity.show(event)
 
     # -- names ---------------------------------------------------------------------------
     def renamed(self, session: Session) -> None:

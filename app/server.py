@@ -90,7 +90,7 @@ class FingervizApp(GraspListener):
         self.sessions: dict[int, Session] = {}
         self._sessions_lock = threading.Lock()
         #: every page's own panels are updated off the change's call (:mod:`app.fanout`)
-        self.pages = PageFanout(self._render_page)
+        self.pages = PageFanout(self._render_page, wait_turn=self._wait_for_no_change)
 
         self.grid = self.server.scene.add_grid(
             "/grid", width=0.6, height=0.6, cell_size=0.01, section_size=0.05, plane="xy",
@@ -202,7 +202,9 @@ class FingervizApp(GraspListener):
     def flush_pages(self, timeout: float = 10.0) -> bool:
         """Wait until every connected page shows the review state's newest snapshot (its
         updates run on :attr:`pages`' thread); False if ``timeout`` s passed first. The
-        in-process tests call it after a change, before they read a page's widgets."""
+        in-process tests call it after a change, before they read a page's widgets. Not
+        while holding the review state's lock (the page thread waits for it to be free: the
+        call would time out)."""
         return self.pages.flush(timeout)
 
     def batch(self) -> contextlib.ExitStack:
@@ -213,6 +215,11 @@ class FingervizApp(GraspListener):
         for session in self.session_list():
             stack.enter_context(session.client.atomic())
         return stack
+
+    def _wait_for_no_change(self) -> None:
+        """Until no change of the review state is under way (its lock free; not kept)."""
+        with self.state._lock:
+            pass
 
     def _render_page(self, session: Session, parts: tuple[str, ...]) -> None:
         """Bring one page up to date (on :attr:`pages`' thread): each part from the review
@@ -229,6 +236,8 @@ class FingervizApp(GraspListener):
                         session.show_coupled(self.state.coupled)
                     elif part == "grasp":
                         session.show_grasp(self.state.grasp)
+                    elif part == "activity":
+                        self.room.show_activity(session)
                     else:
                         session.show_hand(self.state.hand)
         except Exception as error:
@@ -261,6 +270,7 @@ class FingervizApp(GraspListener):
         accepted = False
         if outcome.result is not None:
             accepted = self.state.set_grasp_result(outcome.result)
+            self.flush_pages(5.0)  # the pages show the result before they are told of it
         for session in self.session_list():
             try:
                 session.grasp_panel.show_outcome(outcome, accepted)

@@ -71,12 +71,23 @@ def percentiles(seconds: list[float]) -> dict[str, float]:
 
 class ServerProbe:
     """Times every call of the review state's :data:`TIMED_SETTERS` (wrapping them on the
-    instance, which is what the panels call) and counts the scene's nodes."""
+    instance, which is what the panels call) and counts the scene's nodes.
+
+    Two times per change: the setter's call (validate, recompute, the shared scene's push, and
+    marking the pages dirty: what the person's callback waits for), and from the setter's start
+    until every page's update has been handed to viser (:meth:`FingervizApp.flush_pages`
+    returns, measured by a watcher thread: the pages' work is not hidden)."""
 
     def __init__(self, app) -> None:
         self.app = app
         self._lock = threading.Lock()
         self.samples: list[tuple[float, float]] = []  # (monotonic end, seconds)
+        self.page_samples: list[float] = []  # s from a setter's start until the pages settled
+        self._starts: list[float] = []
+        self._wake = threading.Event()
+        self._stop = False
+        self._watcher = threading.Thread(target=self._watch, daemon=True)
+        self._watcher.start()
         state = app.state
         for name in TIMED_SETTERS:
             setattr(state, name, self._timed(getattr(state, name)))
@@ -91,14 +102,38 @@ class ServerProbe:
                 end = time.perf_counter()
                 with self._lock:
                     self.samples.append((time.monotonic(), end - start))
+                    self._starts.append(start)
+                self._wake.set()
 
         return timed
 
+    def _watch(self) -> None:
+        while not self._stop:
+            self._wake.wait(0.5)
+            self._wake.clear()
+            with self._lock:
+                starts, self._starts = self._starts, []
+            if not starts:
+                continue
+            self.app.flush_pages(60.0)
+            settled = time.perf_counter()
+            with self._lock:  # a burst's changes all settle with its last page update
+                self.page_samples.extend(settled - start for start in starts)
+
     def take(self) -> list[float]:
-        """The durations (s) recorded since the last take."""
+        """The setters' durations (s) recorded since the last take."""
         with self._lock:
             taken = [seconds for _, seconds in self.samples]
             self.samples.clear()
+        return taken
+
+    def take_pages(self) -> list[float]:
+        """s from each setter's start until every page's update was handed to viser, since
+        the last take (waits for the pages to settle first)."""
+        self.app.flush_pages(60.0)
+        time.sleep(0.05)
+        with self._lock:
+            taken, self.page_samples = self.page_samples, []
         return taken
 
     def node_counts(self) -> tuple[int, int]:
@@ -159,13 +194,16 @@ def run_sweep(app, probe: ServerProbe, count: int, changes: int, interval: float
     pages = Pages(app.url, count, 1, "sweep", changes=changes, interval=interval)
     pages.wait_ready()
     probe.take()  # what connecting did is not a change
+    probe.take_pages()
     pages.go()
     report = pages.result()
     server = probe.take()
+    pages_settled = probe.take_pages()
     _wait_sessions(app, 0)
     return {
         "count": count,
         "server": percentiles(server),
+        "pages": percentiles(pages_settled),
         "reply": percentiles(report["replies"]),
         "driver_bytes": report["driver_bytes"],
         "passive_bytes": report["passive_bytes"],

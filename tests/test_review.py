@@ -386,6 +386,7 @@ def test_undo_reverts_a_pose_change_and_a_preset_one_at_a_time(page) -> None:
     after_slider = app.state.inputs()
     with acting("Ann", "the grasp preset"):
         app.state.apply_grasp("cylindrical")
+    settle(app)
     assert "Ann: cylindrical grasp" in page.activity.line.content
     click(page.activity.undo)
     assert app.state.inputs() == after_slider

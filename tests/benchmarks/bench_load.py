@@ -15,9 +15,12 @@ the review state's lock and the figures include that wait); the others only rece
 run, first with the driving page alone, then with ``--clients`` pages, it prints:
 
 * the server-side handling of one change (the review state's setter as the panel calls it:
-  validate, recompute with the core, tell every listener, i.e. the shared scene and every
-  connected page's panels), median and 95th percentile, and the ratio of the 95th percentiles
-  (target: at most 2);
+  validate, recompute with the core, tell every listener: the shared scene's update and
+  marking every connected page dirty), median and 95th percentile, and the ratio of the 95th
+  percentiles (target: at most 2);
+* the time from the setter's start until the last page's own panels were updated and handed
+  to viser (the pages' updates run on the app's page thread, :mod:`app.fanout`: this is that
+  work, not hidden), median and 95th percentile;
 * the driving page's first frame after each change (median, p95: it includes the page's own
   polling of its socket, up to 50 ms);
 * the bytes per change the driving page receives, and one passive page.
@@ -35,6 +38,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -57,16 +61,19 @@ def load(args: argparse.Namespace) -> int:
     finally:
         app.stop()
     print(f"\nload: {args.changes} θ2 changes (all three fingers), one every {args.interval} s")
-    print(f"{'pages':>6} | {'server median':>13} | {'server p95':>10} | {'reply median':>12} | "
+    print(f"{'pages':>6} | {'server median':>13} | {'server p95':>10} | "
+          f"{'all pages median':>16} | {'all pages p95':>13} | {'reply median':>12} | "
           f"{'reply p95':>9} | {'bytes/change driver':>19} | {'passive':>8}")  # fmt: skip
     for row in rows:
         passive = row["passive_bytes"]
         print(f"{row['count']:>6} | {row['server']['median']:>10.2f} ms | "
-              f"{row['server']['p95']:>7.2f} ms | {row['reply']['median']:>9.1f} ms | "
+              f"{row['server']['p95']:>7.2f} ms | {row['pages']['median']:>13.2f} ms | "
+              f"{row['pages']['p95']:>10.2f} ms | {row['reply']['median']:>9.1f} ms | "
               f"{row['reply']['p95']:>6.1f} ms | {row['driver_bytes']:>17,.0f} B | "
               f"{'-' if passive is None else f'{passive:,.0f} B':>8}")  # fmt: skip
     one, many = rows
     ratio = many["server"]["p95"] / one["server"]["p95"]
+    print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"server p95 with {args.clients} pages / with 1: {ratio:.2f} (target <= 2); "
           f"median ratio {many['server']['median'] / one['server']['median']:.2f}; "
           f"n = {one['server']['n']}, {many['server']['n']}")  # fmt: skip
