@@ -18,8 +18,9 @@ other, each from the review state's newest snapshot as it reads it then. Hence:
   share the interpreter with the renders).
 
 One thread, not a pool: the renders are Python under the GIL on a machine with few cores, and
-one thread keeps a page's renders ordered without further locking (the benchmark,
-``tests/benchmarks/bench_load.py``, prints what this costs). :meth:`PageFanout.flush` waits
+one thread keeps a page's renders ordered without further locking. (A pool, or rendering on
+viser's event loop, has not been measured against it; ``tests/benchmarks/bench_load.py``
+prints what the one thread costs: its "all pages" columns.) :meth:`PageFanout.flush` waits
 until every page is up to date (tests, the benchmark, anything that needs the pages settled).
 """
 
