@@ -53,7 +53,7 @@ from app.state import COUPLED_PARAMETER_SETS, CoupledFingerInputs, ReviewState
 from kinematics.grasp import close_finger
 from kinematics.hand import HandParams, grasp_configuration
 from kinematics.spherical_finger import SphericalFingerParams, contact_forces
-from tests.conftest import PageClient, free_port
+from tests.conftest import PageClient, free_port, settle
 
 REPO = Path(__file__).resolve().parent.parent
 HAND = HandParams()
@@ -65,6 +65,7 @@ def click(handle, value=None) -> None:
         handle._impl.value = value
     for callback in list(handle._impl.update_cb):
         callback(viser.GuiEvent(client=None, client_id=None, target=handle))
+    settle()
 
 
 def upload(session, name: str, content: bytes) -> None:
@@ -551,6 +552,7 @@ def test_undo_reverts_a_pose_change_and_a_preset_one_at_a_time(page) -> None:
     after_slider = app.state.inputs()
     with acting("Ann", "the grasp preset"):
         app.state.apply_grasp("cylindrical")
+    settle(app)
     assert "Ann: cylindrical grasp" in page.activity.line.content
     click(page.activity.undo)
     assert app.state.inputs() == after_slider
