@@ -758,23 +758,18 @@ def _stack_vectors(vecs: list[Vec], shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
-    p, k = model.params, model.constants
-    shape = q.shape[:-1]
-    chain = model._chain(th1, th2, th6, th7, NUMPY)
+def _link_axes(k, chain, m) -> tuple:
+    """The link frames' axes in frame F, in the order of ``_AXIS_LINKS``: each an (x, y, z)
+    triple of vectors (numpy arrays for ``m = NUMPY``, Python floats for ``m = PYTHON``)."""
     four, fingers, plane, rocker, lever = (
         chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
     )  # fmt: skip
-
-    # Every vector of frame F the geometry needs, stacked once: the moving points, the contact
-    # normals and the link frames' axes; then turned to B in one product (by theta1 - home
-    # about the O1 axis, +y through P1).
     v = plane.v
-    rod = loops.unit(sub(fingers.p8, rocker.p7), NUMPY)
-    rod_y = loops.unit(sub(v, loops.scale(dot(v, rod), rod)), NUMPY)
-    coupler5 = loops.unit(sub(rocker.p4, lever.p3), NUMPY)
+    rod = loops.unit(sub(fingers.p8, rocker.p7), m)
+    rod_y = loops.unit(sub(v, loops.scale(dot(v, rod), rod)), m)
+    coupler5 = loops.unit(sub(rocker.p4, lever.p3), m)
     ex, ey, ez = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
-    axes = (
+    return (
         (ex, ey, ez),
         loops.crank_frame(k.u2, four.u3, k.alpha),
         loops.crank_frame(k.u5, four.u4, k.alpha),
@@ -787,7 +782,23 @@ def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
         (coupler5, v, cross(coupler5, v)),
         (rocker.e7, v, cross(rocker.e7, v)),
         (rod, rod_y, cross(rod, rod_y)),
-    )  # in the order of _AXIS_LINKS
+    )
+
+
+def _geometry(model: FingerModel, q, th1, th2, th6, th7) -> FingerGeometry:
+    p, k = model.params, model.constants
+    shape = q.shape[:-1]
+    chain = model._chain(th1, th2, th6, th7, NUMPY)
+    four, fingers, plane, rocker, lever = (
+        chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
+    )  # fmt: skip
+
+    # Every vector of frame F the geometry needs, stacked once: the moving points, the contact
+    # normals and the link frames' axes; then turned to B in one product (by theta1 - home
+    # about the O1 axis, +y through P1).
+    v = plane.v
+    axes = _link_axes(k, chain, NUMPY)
+    ey = (0.0, 1.0, 0.0)
     n1, n2 = loops.crank_normals(four, k)
     p1 = k.p1
     moving = {
@@ -998,24 +1009,8 @@ def _geometry_one(model: FingerModel, t1: float, t2: float, t6: float, t7: float
         chain.four_bar, chain.fingers, chain.plane, chain.rocker, chain.lever,
     )  # fmt: skip
     v = plane.v
-    rod = loops.unit(sub(fingers.p8, rocker.p7), m)
-    rod_y = loops.unit(sub(v, loops.scale(dot(v, rod), rod)), m)
-    coupler5 = loops.unit(sub(rocker.p4, lever.p3), m)
-    ex, ey, ez = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
-    axes = (
-        (ex, ey, ez),
-        loops.crank_frame(k.u2, four.u3, k.alpha),
-        loops.crank_frame(k.u5, four.u4, k.alpha),
-        (four.x_c, four.y_c, four.z_c),
-        (fingers.n_int, four.y_c, fingers.e_int),
-        (fingers.n_d, four.y_c, fingers.e_d),
-        (cross(v, k.c_hat1), v, k.c_hat1),
-        (cross(v, four.z_c), v, four.z_c),
-        (lever.e3, v, cross(lever.e3, v)),
-        (coupler5, v, cross(coupler5, v)),
-        (rocker.e7, v, cross(rocker.e7, v)),
-        (rod, rod_y, cross(rod, rod_y)),
-    )  # in the order of _AXIS_LINKS
+    axes = _link_axes(k, chain, m)
+    ey = (0.0, 1.0, 0.0)
     n1, n2 = loops.crank_normals(four, k)
     px, py, pz = k.p1
     delta = t1 - k.theta1_home
