@@ -25,6 +25,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -137,6 +138,9 @@ def main() -> int:
             url = found.group(1) if found else None
             if time.monotonic() - started > 120:
                 fail("fingerviz did not serve within 120 s")
+        # Keep reading its output from now on: a child whose pipe is full blocks on a write.
+        drain = threading.Thread(target=lambda: lines.extend(process.stdout), daemon=True)
+        drain.start()
         print(f"fingerviz (installed wheel) serving at {url} after "
               f"{time.monotonic() - started:.1f} s, from {elsewhere}", flush=True)  # fmt: skip
         with urllib.request.urlopen(url, timeout=30) as response:
@@ -156,7 +160,8 @@ def main() -> int:
         try:
             code = process.wait(timeout=5)
         except subprocess.TimeoutExpired:
-            fail("fingerviz did not stop within 5 s of SIGTERM")
+            tail = "".join(lines)[-3000:]
+            fail(f"fingerviz did not stop within 5 s of SIGTERM; its last output:\n{tail}")
         if code != 0:
             fail(f"fingerviz exited {code} on SIGTERM")
         print(f"stopped by SIGTERM in {time.monotonic() - stopped:.2f} s; check_wheel: ok")

@@ -16,6 +16,7 @@ import socket
 import sys
 import threading
 import time
+import traceback
 from pathlib import Path
 
 from .gate import check_token, new_token
@@ -103,11 +104,42 @@ def choose_token(args: argparse.Namespace) -> str | None:
     return None if args.host in LOOPBACK_HOSTS else new_token()
 
 
+#: After Ctrl-C or SIGTERM the clean stop has this long (s) before the process exits anyway:
+#: the review is already on disk (written atomically on every change), and a stop must never
+#: hang on a thread that does not end (a page being built as the signal arrives, a full pipe).
+STOP_GRACE_SECONDS = 3.0
+
+
+def _exit_soon() -> None:
+    """Start (once) the watchdog that ends the process :data:`STOP_GRACE_SECONDS` after the
+    first stop signal, whatever the clean stop is doing."""
+    global _watchdog
+    if _watchdog is not None:
+        return
+
+    def force() -> None:
+        try:
+            print(
+                f"fingerviz: the clean stop took over {STOP_GRACE_SECONDS:g} s; exiting now",
+                file=sys.stderr, flush=True,
+            )  # fmt: skip
+        finally:
+            os._exit(0)
+
+    _watchdog = threading.Timer(STOP_GRACE_SECONDS, force)
+    _watchdog.daemon = True
+    _watchdog.start()
+
+
+_watchdog: threading.Timer | None = None
+
+
 def _stop_on_signals() -> None:
     """Ctrl-C (SIGINT) and SIGTERM stop the app cleanly, even when started in the background
     (where a shell may have set SIGINT to be ignored)."""
 
     def interrupt(signum: int, _frame: object) -> None:
+        _exit_soon()
         raise KeyboardInterrupt(signal.Signals(signum).name)
 
     signal.signal(signal.SIGINT, interrupt)
@@ -222,11 +254,22 @@ def cli() -> None:
     the interpreter's own finalisation (tearing down the scene's objects and the server
     threads) measured 1-3.5 s after a page had been connected, so the process ends with
     :func:`os._exit` after flushing its output (SIGTERM to exit within 1 s)."""
-    code = main()
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    code = 1
+    try:
+        code = main()
+    except SystemExit as stop:  # argparse's refusals, sys.exit: their code, their words
+        code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 1)
+        if stop.code is not None and not isinstance(stop.code, int):
+            print(stop.code, file=sys.stderr)
+    except BaseException:  # said in full, then the process ends below
+        traceback.print_exc()
+    finally:  # even if the clean stop raised: never left to the interpreter's finalisation
+        try:
+            logging.shutdown()
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
 
 
 if __name__ == "__main__":
