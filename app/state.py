@@ -483,12 +483,17 @@ def redesign(design: SphericalFingerParams, **changes: float | str) -> Spherical
         raise ValueError(f"unknown SphericalFingerParams field(s): {unknown}")
     values = {name: getattr(design, name) for name in names}
     values.update(changes)
-    for contact, link in CONTACT_LINKS.items():
-        if contact in changes or link not in changes:
-            continue
-        old_length = float(getattr(design, link))
-        values[contact] = float(getattr(design, contact)) * float(values[link]) / old_length
-    return SphericalFingerParams(**values)  # type: ignore[arg-type]
+    try:
+        for contact, link in CONTACT_LINKS.items():
+            if contact in changes or link not in changes:
+                continue
+            old_length = float(getattr(design, link))
+            values[contact] = float(getattr(design, contact)) * float(values[link]) / old_length
+        return SphericalFingerParams(**values)  # type: ignore[arg-type]
+    except (OverflowError, ZeroDivisionError):  # lengths so extreme the loops' arithmetic fails
+        raise ValueError(
+            "the design cannot be assembled: a length or angle is too large to compute with"
+        ) from None
 
 
 __all__ = [

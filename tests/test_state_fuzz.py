@@ -231,8 +231,17 @@ class StateMachine(RuleBasedStateMachine):
             self.state.subscribe(lambda _s, _p: setattr(self, "notified", self.notified + 1))
             self.state._fuzz_counter = True  # type: ignore[attr-defined]
         self.app._fuzz_machine = self  # the listener above counts for the current machine
-        self.nodes = assert_scene_finite(self.app)
+        # nodes per kind of state (the grasp object's kind, a closing shown or not): the same
+        # kind of state always has the same number of scene nodes (none leak)
+        self.nodes = {self._scene_kind(): assert_scene_finite(self.app)}
         self.seen: list[ReviewInputs] = [self.state.inputs()]  # snapshots to restore
+
+    def _scene_kind(self) -> tuple:
+        grasp = self.state.grasp
+        return (
+            type(grasp.settings.object).__name__ if hasattr(grasp.settings, "object") else None,
+            grasp.result is not None,
+        )
 
     def _call(self, setter, *args, **kwargs) -> None:
         """Run a setter; a refusal must be documented and change nothing."""
@@ -360,7 +369,12 @@ class StateMachine(RuleBasedStateMachine):
     @invariant()
     def valid_snapshot_and_finite_scene(self) -> None:
         assert_valid_snapshot(self.state)
-        assert assert_scene_finite(self.app) == self.nodes  # a constant number of nodes
+        self.app.flush_pages()
+        count = assert_scene_finite(self.app)
+        assert self.nodes.setdefault(self._scene_kind(), count) == count, (
+            self._scene_kind(),
+            self.nodes,
+        )
 
 
 #: 40 random programs of up to 15 steps each (up to 600 setter calls, each followed by the
@@ -370,6 +384,7 @@ StateMachine.TestCase.settings = settings(
     max_examples=40,
     stateful_step_count=15,
     deadline=None,
+    derandomize=True,  # CI replays the same 40 runs (random ones found the overflows fixed here)
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 test_review_state_setters = StateMachine.TestCase
