@@ -96,7 +96,17 @@ def test_one_pages_playback_scrub_does_not_move_the_others(running_app, browser)
         for page in (first, second):  # both end at the final frame
             page.get_by_text(f"frame {last} of {last}").first.wait_for(timeout=60_000)
         link = one.grasp_panel.nodes.links[0]["intermediate"]
+        # page 2's final frame, once its drawing has settled (the playback reaches the last
+        # frame's text before the last frame's scene is drawn): two samples that agree
+        app.flush_pages()
         before = median_colour(second, two.grasp_panel.nodes.links[0]["intermediate"])
+        for _ in range(5):
+            second.wait_for_timeout(500)
+            again = median_colour(second, two.grasp_panel.nodes.links[0]["intermediate"])
+            settled = np.abs(again - before).max() < 5
+            before = again
+            if settled:
+                break
         assert is_green(before)
         # the first person types frame 0 into their timeline's box
         type_into(slider_box(first, "Frame"), "0")
