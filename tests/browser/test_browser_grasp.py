@@ -120,7 +120,11 @@ def test_one_pages_playback_scrub_does_not_move_the_others(running_app, browser)
         assert slider_box(second, "Frame").input_value() == str(last)
         assert second.get_by_text(f"frame {last} of {last}").count() >= 1
         after = median_colour(second, two.grasp_panel.nodes.links[0]["intermediate"])
-        assert is_green(after) and np.abs(after - before).max() < 25
+        # page 2 still draws its final frame (green: the phalanx holds), not page 1's frame 0 (sky):
+        # its colour is green and much nearer its own earlier sample than page 1's frame-0 colour
+        # (the shading of one colour varies by a few tens of levels as the page redraws)
+        assert is_green(after)
+        assert np.linalg.norm(after - before) < 0.5 * np.linalg.norm(after - at_start)
     finally:
         first.close()
         second.close()
