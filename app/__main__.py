@@ -146,6 +146,24 @@ def _stop_on_signals() -> None:
     signal.signal(signal.SIGTERM, interrupt)
 
 
+#: How often (s) the main thread wakes while the app serves, to run a stop signal's handler.
+SIGNAL_POLL_SECONDS = 0.2
+
+
+def wait_for_stop() -> None:
+    """Wait in the main thread until a stop signal's handler raises KeyboardInterrupt.
+
+    The kernel delivers a process's signal to any of its threads; CPython only notes it there
+    and runs the handler when the main thread next runs Python code. A main thread blocked in
+    ``threading.Event().wait()`` with no timeout is woken only if the signal happens to land on
+    it: one landing on a server or worker thread left the app running (a CI run saw Ctrl-C
+    ignored for 20 s). Waking every :data:`SIGNAL_POLL_SECONDS` runs the handler within that
+    time wherever the signal landed."""
+    never = threading.Event()
+    while not never.wait(SIGNAL_POLL_SECONDS):
+        pass
+
+
 def _read_review(path: str):
     """The review of ``--review FILE``, or None after printing why it cannot be used (one
     line on stderr)."""
@@ -236,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  from another machine: {shown}", flush=True)
         if store is not None:
             print(f"  the review is saved to {store.path} on every change", flush=True)
-        threading.Event().wait()
+        wait_for_stop()
     except KeyboardInterrupt:
         print("\nstopping fingerviz", flush=True)
     finally:
