@@ -24,7 +24,10 @@ samples are pooled):
    theta2 (typed in the slider's number box) to the second animation frame after the page
    applied the server's reply, split into input -> reply applied (server, websocket, the page's
    message handling) and reply -> frame (the page's React update and WebGL rendering), median
-   over N changes (target: median <= 100 ms);
+   over N changes (target: median <= 100 ms); the first part split again at the moment the
+   server's slider callbacks get the value (page and server read the same wall clock): the
+   page's sending and the websocket in, then the server's work, the websocket out and viser's
+   client applying the messages;
 5. start-up: ``python -m app`` from process start to its serving line, and from opening the
    page to the first frame that shows the hand (target <= 5 s);
 6. the machine's load average around each phase (2 cores shared with others: wall times grow
@@ -68,8 +71,12 @@ FLAGS = [
 INIT_SCRIPT = """
 window.__frames = [];
 window.__t0 = null;
+window.__t0_epoch = null;
 document.addEventListener("input", () => {
-  if (window.__t0 === null) window.__t0 = performance.now();
+  if (window.__t0 === null) {
+    window.__t0 = performance.now();
+    window.__t0_epoch = performance.timeOrigin + window.__t0;  // ms since 1970, as time.time()
+  }
 }, true);
 window.addEventListener("DOMContentLoaded", () => {
   new MutationObserver(() => {
@@ -78,13 +85,14 @@ window.addEventListener("DOMContentLoaded", () => {
   }).observe(document.body, {subtree: true, childList: true, characterData: true});
 });
 """
-#: [input -> first mutation, first mutation -> its second frame] in ms (null if not seen).
+#: [input -> first mutation, first mutation -> its second frame, the input's epoch time] in ms
+#: (null if not seen).
 SPLIT = """() => {
   if (window.__t0 === null) return null;
   const after = window.__frames.filter(([t, f]) => t >= window.__t0);
   if (after.length === 0) return null;
   const first = Math.min(...after.map(([t, f]) => t));
-  return [first - window.__t0, after.find(([t, f]) => t === first)[1] - first];
+  return [first - window.__t0, after.find(([t, f]) => t === first)[1] - first, window.__t0_epoch];
 }"""
 #: The first changes after a page connects are slow (shaders and code paths warming up in the
 #: software renderer, and viser's adaptive pixel ratio settling, which resizes the canvas);
@@ -222,7 +230,12 @@ def slider_sweep(panel, n: int, finger_label: str, pages: Pages | None = None):
     return times, sent
 
 
-def browser_latency(url: str, repeats: int) -> list[tuple[float, float]]:
+def browser_latency(app, repeats: int) -> list[tuple[float, float, float]]:
+    """[input -> reply applied, reply applied -> frame, input -> the server has it] (s) per
+    change. The last one compares the page's clock with the server's (both the machine's wall
+    clock, ``performance.timeOrigin`` and ``time.time()``): the moment viser hands the slider's
+    new value to the callbacks, seen by one more callback of the slider (viser runs each of a
+    widget's callbacks on its pool as the update arrives)."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:
@@ -231,7 +244,7 @@ def browser_latency(url: str, repeats: int) -> list[tuple[float, float]]:
         page.add_init_script(INIT_SCRIPT)
         console: list[str] = []
         page.on("console", lambda message: console.append(message.text))
-        page.goto(url)
+        page.goto(app.url)
         deadline = time.monotonic() + 30
         while not any("Connected" in line for line in console):
             assert time.monotonic() < deadline, "the page did not connect"
@@ -241,6 +254,8 @@ def browser_latency(url: str, repeats: int) -> list[tuple[float, float]]:
         page.get_by_role("combobox", name="Finger").click()
         page.get_by_role("option", name="finger 1").click()
         page.wait_for_timeout(1500)
+        received: list[float] = []
+        hand_panel(app).sliders["theta2"].on_update(lambda _event: received.append(time.time()))
         row = page.get_by_text(re.compile(r"^θ2 ")).first.locator("xpath=ancestor::div[2]")
         box = row.locator("input[inputmode=decimal]")
         splits = []
@@ -250,11 +265,13 @@ def browser_latency(url: str, repeats: int) -> list[tuple[float, float]]:
             # viser sends a slider box's value as it changes (fill): no Enter needed (an Enter
             # would send it a second time and count a second round trip).
             page.evaluate("window.__t0 = null; window.__frames = [];")
+            received.clear()
             box.fill(f"{value:.1f}")
             page.wait_for_timeout(1500)  # leave the page alone while the reply is drawn
             split = page.evaluate(SPLIT)
             if index >= WARM_UP and split is not None:
-                splits.append((split[0] / 1e3, split[1] / 1e3))
+                to_server = received[0] - split[2] / 1e3 if received else float("nan")
+                splits.append((split[0] / 1e3, split[1] / 1e3, to_server))
         browser.close()
     return splits
 
@@ -333,10 +350,12 @@ def measure(root: Path, quick: bool, phase: str) -> dict:
                 panel = hand_panel(app)
                 results["server_ten"] = slider_sweep(panel, changes, "finger 1")[0]
         else:
-            splits = browser_latency(app.url, repeats)
-            results["browser_reply"] = [a for a, _ in splits]
-            results["browser_render"] = [b for _, b in splits]
-            results["browser_total"] = [a + b for a, b in splits]
+            splits = browser_latency(app, repeats)
+            results["browser_reply"] = [a for a, _, _ in splits]
+            results["browser_render"] = [b for _, b, _ in splits]
+            results["browser_total"] = [a + b for a, b, _ in splits]
+            results["browser_to_server"] = [c for _, _, c in splits if math.isfinite(c)]
+            results["browser_server_to_applied"] = [a - c for a, _, c in splits if math.isfinite(c)]
     finally:
         app.stop()
     return results
@@ -391,6 +410,13 @@ def report(current: dict, baseline: dict | None, baseline_name: str) -> None:
         ("server: one change, one finger, 10 pages", "server_ten", "median", "ms"),
         ("bytes a page receives per theta2 change", "bytes_per_change", None, "B"),
         ("browser: input -> reply applied", "browser_reply", "median", "ms"),
+        ("  of which: input -> the server has the value", "browser_to_server", "median", "ms"),
+        (
+            "  and: server has it -> page applied the reply",
+            "browser_server_to_applied",
+            "median",
+            "ms",
+        ),
         ("browser: reply applied -> frame drawn", "browser_render", "median", "ms"),
         ("browser: slider -> frame (total)", "browser_total", "median", "ms"),
         ("  95th percentile", "browser_total", "p95", "ms"),
