@@ -239,7 +239,12 @@ def test_cli_serves_on_loopback_and_warns_for_a_wider_bind() -> None:
             first_line = line
     finally:
         process.send_signal(2)  # Ctrl-C
-        out, err = process.communicate(timeout=20)
+        try:
+            out, err = process.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()  # not left running after the test
+            process.communicate()
+            raise AssertionError("Ctrl-C did not stop the app within 20 s") from None
     assert process.returncode == 0, err
     assert "WARNING: --no-token: serving 0.0.0.0" in err  # the token case: tests/test_gate.py
     assert f":{port}" in first_line + out
