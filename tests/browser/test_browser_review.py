@@ -171,14 +171,25 @@ def test_save_and_a_refused_load_in_the_browser(running_app, browser, tmp_path) 
     page.close()
 
 
-def _palm_changes(app, page) -> int:
-    """How many of ``page``'s pixels change when the shared palm is hidden (for everyone)."""
-    shown = settled_screenshot(page)
-    app.hand_scene.palm.visible = False
-    hidden = settled_screenshot(page)
-    app.hand_scene.palm.visible = True
-    settled_screenshot(page)
-    return int(changed_mask(shown, hidden).sum())
+def _palm_changes(app, page, tries: int = 1, below: int = 0) -> int:
+    """How many of ``page``'s pixels change when the shared palm is hidden (for everyone): the
+    fewest over up to ``tries`` measurements, stopping once one is under ``below``. Something
+    else may change the page once between two screenshots (a CI run saw 1,659 pixels; not
+    reproduced in 3 runs under a two-core CPU burner: 0 each time). The likely cause is viser's
+    adaptive pixel ratio, which lowers the canvas resolution once frames are slow and so moves
+    every edge by a pixel; a palm that is drawn changes over 20,000 pixels every time."""
+    fewest = None
+    for _ in range(tries):
+        shown = settled_screenshot(page)
+        app.hand_scene.palm.visible = False
+        hidden = settled_screenshot(page)
+        app.hand_scene.palm.visible = True
+        settled_screenshot(page)
+        changed = int(changed_mask(shown, hidden).sum())
+        fewest = changed if fewest is None else min(fewest, changed)
+        if fewest < below:
+            break
+    return fewest
 
 
 def test_a_tour_step_changes_one_page_only(running_app, browser) -> None:
@@ -193,7 +204,7 @@ def test_a_tour_step_changes_one_page_only(running_app, browser) -> None:
     guide.wait_for_timeout(2000)
     during = settled_screenshot(guide)
     assert colour_pixels(during, COLOUR_SPHERICAL, 25) > 300  # the sphere's axes and arcs
-    assert _palm_changes(running_app, guide) < 50
+    assert _palm_changes(running_app, guide, tries=3, below=50) < 50
     assert _palm_changes(running_app, other) > 20_000
     guide.get_by_role("button", name="Leave the tour").click()
     wait_until(guide, lambda: not guide_session(running_app, 0).tour.active, what="leaving")
