@@ -1558,11 +1558,10 @@ class _Problem:
         self._hessian = (q.copy(), hd0 - exact, None)
         self.hessian_refreshes += 1
 
-    def _lagrangian_hessian(self, q, ev, ids, nu, mode, force: bool = False) -> np.ndarray:
-        """K + f10 H(d0) (force mode) - sum_i nu_i H(c_i): the sites' Hessians exact
-        (:meth:`_Evaluation.site_hessian`), d0's exact part at ``ev`` plus the remainder from
-        differences of its exact gradient (kept along the path, refreshed beyond a joint
-        distance or where Newton slows down)."""
+    def _springs_and_sites(self, ev, ids, nu, mode) -> tuple[np.ndarray, float]:
+        """The Lagrangian's Hessian ``(4, 4)`` without d0's part, K - sum_i nu_i H(c_i) (the
+        sites' Hessians exact, :meth:`_Evaluation.site_hessian`), and d0's weight in it
+        (f10 under force control, less the d0 constraint's multiplier)."""
         h = self._k_diag.copy()
         weight_d0 = self.f10 if mode == _FORCE else 0.0
         for i, v in zip(ids, nu, strict=True):
@@ -1570,6 +1569,14 @@ class _Problem:
                 weight_d0 -= v
             elif not isinstance(i, tuple) and v != 0.0:
                 h = h - v * ev.site_hessian(i)
+        return h, weight_d0
+
+    def _lagrangian_hessian(self, q, ev, ids, nu, mode, force: bool = False) -> np.ndarray:
+        """K + f10 H(d0) (force mode) - sum_i nu_i H(c_i): the sites' Hessians exact
+        (:meth:`_Evaluation.site_hessian`), d0's exact part at ``ev`` plus the remainder from
+        differences of its exact gradient (kept along the path, refreshed beyond a joint
+        distance or where Newton slows down)."""
+        h, weight_d0 = self._springs_and_sites(ev, ids, nu, mode)
         if weight_d0 != 0.0:
             if (
                 force
@@ -1798,13 +1805,7 @@ class _Problem:
         (:func:`_d0_curvatures`: exact, or the one-evaluation reading, within ~1e-6 |w|). The
         full Hessian takes d0's closed-form part and the kept remainder from differences (never
         refreshed here), corrected on the tangent space to that reduction."""
-        h = self._k_diag.copy()
-        weight_d0 = self.f10 if mode == _FORCE else 0.0
-        for i, v in zip(ids, nu, strict=True):
-            if i == "d0":
-                weight_d0 -= v
-            elif not isinstance(i, tuple) and v != 0.0:
-                h = h - v * ev.site_hessian(i)
+        h, weight_d0 = self._springs_and_sites(ev, ids, nu, mode)
         if weight_d0 == 0.0:
             return h, basis.T @ h @ basis, 0.0
         known = _d0_hessian_exact(ev, self.frame)
