@@ -8,7 +8,6 @@ GUI and scene (their finger choice, toggles, map, typed inputs, messages and cam
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
 import time
@@ -34,9 +33,6 @@ LOG = logging.getLogger("fingerviz")
 
 LOOPBACK_HOSTS = frozenset({"127.0.0.1", "localhost", "::1"})
 
-#: Where the coupled finger's base stands, beside the palm (m, scene frame): see
-#: :data:`app.coupled_scene.COUPLED_BASE` (and GRID_CENTRE, the grid under both).
-COUPLED_BASE_M = COUPLED_BASE
 #: The page's 3D view as first opened, with viser's default vertical field of view, a 1280 x 800
 #: window whose right 400 px the panel covers: the hand is framed in the rest.
 INITIAL_ASPECT = 1280.0 / 800.0
@@ -98,7 +94,7 @@ class FingervizApp(GraspListener):
         )  # fmt: skip
         self.hand_scene = HandScene(self.server, self.state.hand)
         self.coupled_scene = CoupledFingerScene(
-            self.server, self.state.coupled, base_position_m=COUPLED_BASE_M
+            self.server, self.state.coupled, base_position_m=COUPLED_BASE
         )
         self.grasp_scene = GraspObjectScene(self.server, self.state.grasp.settings.object)
         self.grasps = GraspService(self)
@@ -206,15 +202,6 @@ class FingervizApp(GraspListener):
         while holding the review state's lock (the page thread waits for it to be free: the
         call would time out)."""
         return self.pages.flush(timeout)
-
-    def batch(self) -> contextlib.ExitStack:
-        """Messages sent in the block leave together: the shared scene's and every page's
-        (one window per connection, sent when the block ends)."""
-        stack = contextlib.ExitStack()
-        stack.enter_context(self.server.atomic())
-        for session in self.session_list():
-            stack.enter_context(session.client.atomic())
-        return stack
 
     def _wait_for_no_change(self) -> None:
         """Until no change of the review state is under way (its lock free; not kept)."""
